@@ -1,0 +1,25 @@
+# The README's two commands: `make run` (the main job on the default example) and
+# `make test`. Both create the virtual environment .venv by themselves.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+
+.PHONY: run test test-all clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[images,test]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/shd render examples/rings.shd --time 0.25 -o out/rings.png
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+test-all: $(STAMP)
+	$(BIN)/python -m pytest -m ''
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .hypothesis

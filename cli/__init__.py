@@ -1,0 +1,54 @@
+"""The `shd` command line: check, dag, eval and render .shd programs.
+
+Exit codes: 0 success; 1 an error in the user's program or inputs (syntax, types, missing
+file, a value that does not fit a parameter); 2 a usage error (unknown option, malformed
+argument); 70 an internal error (a bug in shd); 130 interrupted.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import traceback
+
+from shd_lang.diagnostics import InternalError, ShdError
+
+from .args import build_parser
+from .errors import UsageError
+
+EXIT_OK, EXIT_USER, EXIT_USAGE, EXIT_INTERNAL, EXIT_INTERRUPT = 0, 1, 2, 70, 130
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse has printed the usage message
+        return EXIT_OK if exc.code == 0 else EXIT_USAGE
+    try:
+        return args.handler(args) or EXIT_OK
+    except ShdError as exc:
+        print(exc.render(), file=sys.stderr)
+        count = len(exc.diagnostics)
+        if count > 1:
+            print(f"{count} errors", file=sys.stderr)
+        return EXIT_USER
+    except UsageError as exc:
+        print(f"shd {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except BrokenPipeError:  # e.g. `shd dag f.shd | head`: the reader left, nothing to report
+        sys.stdout = open(os.devnull, "w")
+        return EXIT_OK
+    except KeyboardInterrupt:
+        print("shd: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPT
+    except (InternalError, Exception) as exc:  # noqa: BLE001 - the last line of defence
+        print(f"shd: internal error: {type(exc).__name__}: {exc}\n"
+              "This is a bug in shd, not in your program. Set SHD_TRACEBACK=1 to see the "
+              "Python traceback.", file=sys.stderr)
+        if os.environ.get("SHD_TRACEBACK"):
+            traceback.print_exc()
+        return EXIT_INTERNAL
+
+
+def run() -> None:
+    sys.exit(main())

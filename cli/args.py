@@ -1,0 +1,71 @@
+"""Argument parsing for `shd`: one sub-command per job, with help that explains."""
+from __future__ import annotations
+
+import argparse
+
+from . import commands, render
+
+
+EPILOG = """\
+exit codes: 0 ok, 1 error in the program or its inputs, 2 usage error, 70 internal error.
+Run 'shd COMMAND --help' for the options of one command."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="shd",
+        description="shd: a small shading language whose compiler band-limits (anti-aliases) "
+                    "procedural shaders.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"shd {commands.version()}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    c = sub.add_parser("check", help="type-check a .shd file and report every error",
+                       description="Parse and type-check FILE and everything it imports. "
+                       "Builds the entry function if the file has one; a library module "
+                       "without 'main' has all its functions checked.")
+    c.add_argument("file", metavar="FILE.shd")
+    c.add_argument("--entry", metavar="NAME", help="entry function to build (default: main, "
+                   "if defined)")
+    c.set_defaults(handler=commands.cmd_check)
+
+    d = sub.add_parser("dag", help="print the typed scalar DAG of a program, one node a line",
+                       description="Print the DAG of the entry function after inlining, "
+                       "unrolling, scalarizing, constant folding and common-subexpression "
+                       "elimination: node count, then one line per node (index, kind, op, "
+                       "arguments, source location, structural id).")
+    d.add_argument("file", metavar="FILE.shd")
+    d.add_argument("--entry", metavar="NAME", default="main", help="entry function (default: main)")
+    d.set_defaults(handler=commands.cmd_dag)
+
+    e = sub.add_parser("eval", help="evaluate a program at one point",
+                       description="Evaluate the entry function with the interpreter. Each "
+                       "parameter gets a value with --input NAME=VALUE; VALUE is a number, "
+                       "or a comma list for a vector (vec3: 1,2,3; one number fills all lanes); "
+                       "bool parameters take true/false.",
+                       epilog="example: shd eval examples/rings.shd --input x=10 --input y=20.5 "
+                       "--input t=0")
+    e.add_argument("file", metavar="FILE.shd")
+    e.add_argument("--entry", metavar="NAME", default="main", help="entry function (default: main)")
+    e.add_argument("--input", "-i", metavar="NAME=VALUE", action="append", default=[],
+                   help="value of one entry parameter (repeat for each)")
+    e.add_argument("--json", action="store_true",
+                   help='print {"type", "mean", "variance"} as JSON (lists, even for a scalar; '
+                   'non-finite numbers as the strings "nan", "inf", "-inf")')
+    e.set_defaults(handler=commands.cmd_eval)
+
+    r = sub.add_parser("render", help="render an image from a pixel shader",
+                       description="Render FILE's entry function over an image. The entry takes "
+                       "the pixel position as 'float x, float y' (pixel centres, x to the right, "
+                       "y downward) and may take 'float t' (time); it returns a float (grey) or "
+                       "a vec3 (RGB) of display-encoded values. PNG is 8-bit with values clamped "
+                       "to [0, 1]; EXR is float.")
+    r.add_argument("file", metavar="FILE.shd")
+    r.add_argument("-o", "--output", required=True, metavar="OUT.png|OUT.exr",
+                   help="image to write (written atomically: a failed render leaves it as it was)")
+    r.add_argument("--entry", metavar="NAME", default="main", help="entry function (default: main)")
+    r.add_argument("--size", default="480x320", metavar="WxH", help="image size (default: 480x320)")
+    r.add_argument("--time", type=float, default=0.0, metavar="T",
+                   help="value of the 't' parameter, if the shader has one (default: 0)")
+    r.set_defaults(handler=render.cmd_render)
+    return p

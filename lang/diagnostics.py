@@ -1,0 +1,110 @@
+"""Source spans, user-facing diagnostics and the error classes the CLI maps to exit codes.
+
+A `Diagnostic` renders gcc-style: `file:line:col: error: message`, the source line, a caret
+run under the span, then `note:` lines. `CompileError` carries every diagnostic a pass found
+so all of them are reported at once. `InternalError` is a compiler bug, never a user mistake.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Span:
+    """A 1-based, end-exclusive region of one source file."""
+
+    file: str
+    line: int
+    col: int
+    end_line: int
+    end_col: int
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.col}"
+
+
+@dataclass(frozen=True)
+class Note:
+    message: str
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    message: str
+    span: Span | None
+    notes: tuple[Note, ...] = ()
+    severity: str = "error"
+
+    def render(self, sources: "SourceMap | None" = None) -> str:
+        out = [_header(self.span, self.severity, self.message)]
+        out += _excerpt(self.span, sources)
+        for note in self.notes:
+            # A note without a place of its own is shown at its error's place, unquoted.
+            out.append(_header(note.span or self.span, "note", note.message))
+            out += _excerpt(note.span, sources)
+        return "\n".join(out)
+
+
+def _header(span: Span | None, kind: str, message: str) -> str:
+    return f"{span}: {kind}: {message}" if span else f"shd: {kind}: {message}"
+
+
+def _excerpt(span: Span | None, sources: "SourceMap | None") -> list[str]:
+    if span is None or sources is None:
+        return []
+    text = sources.line(span.file, span.line)
+    if text is None:
+        return []
+    shown = text.expandtabs(1)
+    width = (span.end_col - span.col) if span.end_line == span.line else len(shown) - span.col + 1
+    width = max(1, min(width, max(1, len(shown) - span.col + 1)))
+    return [f"  {shown}", "  " + " " * (span.col - 1) + "^" + "~" * (width - 1)]
+
+
+@dataclass
+class SourceMap:
+    """Source texts by file name, so diagnostics can quote the offending line."""
+
+    texts: dict[str, str] = field(default_factory=dict)
+
+    def add(self, name: str, text: str) -> None:
+        self.texts[name] = text
+
+    def line(self, name: str, line: int) -> str | None:
+        text = self.texts.get(name)
+        if text is None:
+            return None
+        lines = text.splitlines()
+        return lines[line - 1] if 0 < line <= len(lines) else None
+
+
+class ShdError(Exception):
+    """Base class of every error the user caused (bad program, bad input, missing file)."""
+
+    def __init__(self, diagnostics: list[Diagnostic], sources: SourceMap | None = None):
+        super().__init__(diagnostics[0].message if diagnostics else "error")
+        self.diagnostics = list(diagnostics)
+        self.sources = sources
+
+    def render(self) -> str:
+        return "\n".join(d.render(self.sources) for d in self.diagnostics)
+
+
+class CompileError(ShdError):
+    """One or more errors in a .shd program (syntax, types, imports)."""
+
+
+class InputError(ShdError):
+    """A bad value bound to a program input, or an unreadable file."""
+
+    def __init__(self, message: str, notes: tuple[Note, ...] = ()):
+        super().__init__([Diagnostic(message, None, notes)])
+
+
+class InternalError(Exception):
+    """A bug in shd itself: an invariant broke. Never raised for a user mistake."""
+
+
+def error(message: str, span: Span | None, *notes: Note) -> Diagnostic:
+    return Diagnostic(message, span, tuple(notes))

@@ -1,0 +1,66 @@
+"""The reference interpreter: evaluates a DAG with numpy, in double precision, vectorized
+over many evaluation points at once. Its results define what every op means.
+
+Inputs are bound per parameter as arrays of shape (N,) for scalars or (lanes, N) for
+vectors (a scalar or a length-`lanes` sequence broadcasts to all N points).
+"""
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+
+from .dag import Dag
+from .diagnostics import InputError
+from .ops import OPS
+
+
+def bind_inputs(dag: Dag, inputs: Mapping[str, object], n: int | None = None) -> tuple[dict, int]:
+    """Check and broadcast input values; returns ({(name, lane): array}, N)."""
+    missing = [d.name for d in dag.inputs if d.name not in inputs]
+    if missing:
+        raise InputError(f"no value for input(s) {', '.join(missing)} of '{dag.entry}'")
+    unknown = sorted(set(inputs) - {d.name for d in dag.inputs})
+    if unknown:
+        names = ", ".join(d.name for d in dag.inputs) or "none"
+        raise InputError(f"'{dag.entry}' has no parameter named {', '.join(unknown)} "
+                         f"(its parameters: {names})")
+    arrays = {}
+    for d in dag.inputs:
+        a = np.asarray(inputs[d.name], dtype=np.float64)
+        lanes = d.type.lanes
+        if lanes == 1 and a.ndim <= 1:
+            a = a.reshape(1, -1)
+        elif a.ndim == 1 and a.shape[0] == lanes:
+            a = a.reshape(lanes, 1)
+        if a.ndim != 2 or a.shape[0] != lanes:
+            raise InputError(f"input '{d.name}' is a {d.type} and needs {lanes} value"
+                             f"{'s' if lanes > 1 else ''}, got shape {np.shape(inputs[d.name])}")
+        arrays[d.name] = a
+    sizes = {a.shape[1] for a in arrays.values()} - {1}
+    if len(sizes) > 1:
+        raise InputError(f"inputs have different numbers of points: {sorted(sizes)}")
+    n = n or (sizes.pop() if sizes else 1)
+    out = {}
+    for d in dag.inputs:
+        a = np.broadcast_to(arrays[d.name], (d.type.lanes, n))
+        for i in range(d.type.lanes):
+            out[(d.name, i)] = np.ascontiguousarray(a[i])
+    return out, n
+
+
+def evaluate(dag: Dag, inputs: Mapping[str, object], n: int | None = None) -> np.ndarray:
+    """Evaluate the DAG's output lanes at N points: an array of shape (lanes, N)."""
+    bound, n = bind_inputs(dag, inputs, n)
+    values: dict[str, np.ndarray] = {}
+    with np.errstate(all="ignore"):
+        for nid, node in dag.nodes.items():
+            if node.op == "const":
+                values[nid] = np.full(n, node.value)
+            elif node.op == "input":
+                values[nid] = bound[node.attrs]
+            else:
+                values[nid] = OPS[node.op].fn(*(values[a] for a in node.args))
+    if not dag.outputs:
+        return np.zeros((0, n))
+    return np.stack([np.broadcast_to(values[o], (n,)) for o in dag.outputs]).astype(np.float64)

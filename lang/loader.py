@@ -1,0 +1,82 @@
+"""Reading .shd files and resolving `import`s.
+
+`import "name";` loads `stdlib/name.shd`; a string ending in `.shd` is a path relative to the
+importing file. Each file is loaded once (so import cycles are harmless) and modules come
+back in dependency order, imports first.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from . import syntax as S
+from .diagnostics import CompileError, InputError, Note, SourceMap, Span, error
+from .parser import parse
+
+STDLIB = Path(__file__).resolve().parent.parent / "stdlib"
+
+
+def read_source(path: Path) -> str:
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise InputError(f"cannot read '{path}': no such file") from None
+    except IsADirectoryError:
+        raise InputError(f"cannot read '{path}': it is a directory") from None
+    except OSError as exc:
+        raise InputError(f"cannot read '{path}': {exc.strerror}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        span = Span(str(path), line, col, line, col + 1)
+        raise CompileError([error("file is not UTF-8 text (is it a binary file?)", span)]) from None
+
+
+def resolve(name: str, importer: Path) -> Path:
+    if name.endswith(".shd"):
+        return (importer.parent / name).resolve()
+    return (STDLIB / f"{name}.shd").resolve()
+
+
+def load_program(text: str, file: str, sources: SourceMap | None = None) -> tuple[list[S.Module], SourceMap]:
+    """Parse `text` (the main file, named `file`) and everything it imports."""
+    sources = sources or SourceMap()
+    order: list[S.Module] = []
+    seen: dict[Path, bool] = {}
+    errors = []
+
+    def visit(module: S.Module, path: Path) -> None:
+        # Iterative depth-first walk; a module goes after everything it imports.
+        stack = [(module, path, iter(module.items))]
+        while stack:
+            mod, mpath, items = stack[-1]
+            for item in items:
+                if not isinstance(item, S.Import):
+                    continue
+                target = resolve(item.path, mpath)
+                if target in seen:
+                    continue
+                seen[target] = True
+                if not target.is_file():
+                    where = "stdlib/" if not item.path.endswith(".shd") else str(mpath.parent) + "/"
+                    errors.append(error(f"cannot find module '{item.path}'", item.span,
+                                        Note(f"looked for {target} (in {where})")))
+                    continue
+                try:
+                    child = parse(read_source(target), str(target), sources)
+                except CompileError as exc:
+                    errors.extend(exc.diagnostics)
+                    continue
+                stack.append((child, target, iter(child.items)))
+                break
+            else:
+                order.append(mod)
+                stack.pop()
+
+    main_path = Path(file).resolve() if not file.startswith("<") else Path.cwd() / "<input>"
+    seen[main_path] = True
+    visit(parse(text, file, sources), main_path)
+    if errors:
+        raise CompileError(errors, sources)
+    return order, sources

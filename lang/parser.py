@@ -1,0 +1,266 @@
+"""Source text → `syntax.Module`, with lark's LALR parser and positions on every node.
+
+lark's LALR parser and its non-recursive transformer build the tree with explicit stacks,
+so 5,000-deep expressions parse without recursion limits.
+Syntax errors become located `CompileError`s with friendly wording for common mistakes.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from lark import Lark, Token, v_args
+from lark.visitors import Transformer_NonRecursive
+from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
+
+from . import syntax as S
+from .diagnostics import CompileError, Note, SourceMap, Span, error
+
+GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
+
+
+def _span(file: str, meta) -> Span:
+    return Span(file, meta.line, meta.column, meta.end_line, meta.end_column)
+
+
+def _tok_span(file: str, tok: Token) -> Span:
+    return Span(file, tok.line, tok.column, tok.end_line, tok.end_column)
+
+
+@v_args(meta=True)
+class _Build(Transformer_NonRecursive):
+    """Parse-tree callbacks: each returns the syntax node for one grammar rule."""
+
+    def __init__(self):
+        super().__init__()
+        self.file = "<input>"
+
+    def _s(self, meta) -> Span:
+        return _span(self.file, meta)
+
+    # expressions
+    def float_lit(self, meta, ch):
+        return S.Num(float(ch[0]), False, self._s(meta))
+
+    def int_lit(self, meta, ch):
+        return S.Num(int(ch[0]), True, self._s(meta))
+
+    def bool_lit(self, meta, ch):
+        return S.BoolLit(ch[0] == "true", self._s(meta))
+
+    def name(self, meta, ch):
+        return S.Name(str(ch[0]), self._s(meta))
+
+    def unop(self, meta, ch):
+        return S.Unary(str(ch[0]), ch[1], self._s(meta))
+
+    def binop(self, meta, ch):
+        return S.Binary(str(ch[1]), ch[0], ch[2], self._s(meta), _tok_span(self.file, ch[1]))
+
+    or_op = binop
+    and_op = binop
+
+    def ternary(self, meta, ch):
+        return S.Ternary(ch[0], ch[1], ch[2], self._s(meta))
+
+    def member(self, meta, ch):
+        return S.Member(ch[0], str(ch[1]), self._s(meta), _tok_span(self.file, ch[1]))
+
+    def index(self, meta, ch):
+        return S.Index(ch[0], ch[1], self._s(meta))
+
+    def call(self, meta, ch):
+        args = tuple(a for a in ch[1:] if a is not None)
+        return S.Call(str(ch[0]), args, self._s(meta), _tok_span(self.file, ch[0]))
+
+    # statements
+    def type(self, meta, ch):
+        return S.TypeRef(str(ch[0]), self._s(meta))
+
+    def lv_name(self, meta, ch):
+        return S.Name(str(ch[0]), self._s(meta))
+
+    def lv_member(self, meta, ch):
+        return S.Member(ch[0], str(ch[1]), self._s(meta), _tok_span(self.file, ch[1]))
+
+    def lv_index(self, meta, ch):
+        return S.Index(ch[0], ch[1], self._s(meta))
+
+    def var_decl(self, meta, ch):
+        is_const = isinstance(ch[0], Token) and ch[0].type == "CONST"
+        if is_const:
+            ch = ch[1:]
+        typ, name, init = (list(ch) + [None])[:3]
+        return S.VarDecl(typ, str(name), init, is_const, self._s(meta), _tok_span(self.file, name))
+
+    def assign(self, meta, ch):
+        return S.Assign(ch[0], str(ch[1]), ch[2], self._s(meta))
+
+    def if_stmt(self, meta, ch):
+        return S.If(ch[0], ch[1], ch[2] if len(ch) > 2 else None, self._s(meta))
+
+    def for_init(self, meta, ch):
+        return (ch[0], str(ch[1]), ch[2])
+
+    def for_assign(self, meta, ch):
+        target = S.Name(str(ch[0]), _tok_span(self.file, ch[0]))
+        return S.Assign(target, str(ch[1]), ch[2], self._s(meta))
+
+    def _incdec(self, meta, name: Token, op: Token):
+        span = self._s(meta)
+        one = S.Num(1, True, _tok_span(self.file, op))
+        return S.Assign(S.Name(str(name), _tok_span(self.file, name)), op[0] + "=", one, span)
+
+    def for_post(self, meta, ch):
+        return self._incdec(meta, ch[0], ch[1])
+
+    def for_pre(self, meta, ch):
+        return self._incdec(meta, ch[1], ch[0])
+
+    def for_stmt(self, meta, ch):
+        (typ, var, start), cond, update, body = ch
+        return S.For(typ, var, start, cond, update, body, self._s(meta))
+
+    def return_stmt(self, meta, ch):
+        return S.Return(ch[0] if ch else None, self._s(meta))
+
+    def block(self, meta, ch):
+        return S.Block(tuple(ch), self._s(meta))
+
+    # top level
+    def param(self, meta, ch):
+        return S.Param(ch[0], str(ch[1]), self._s(meta))
+
+    def function(self, meta, ch):
+        ret, name, *rest = ch
+        params = tuple(p for p in rest[:-1] if p is not None)
+        return S.Function(ret, str(name), params, rest[-1], self._s(meta), _tok_span(self.file, name))
+
+    def const_decl(self, meta, ch):
+        _const, typ, name, value = ch
+        return S.ConstDecl(typ, str(name), value, self._s(meta), _tok_span(self.file, name))
+
+    def import_decl(self, meta, ch):
+        return S.Import(str(ch[0])[1:-1], self._s(meta))
+
+    def start(self, meta, ch):
+        return S.Module(self.file, tuple(ch))
+
+
+@lru_cache(maxsize=1)
+def _parser() -> tuple[Lark, _Build]:
+    inline = Lark(GRAMMAR_PATH.read_text(), parser="lalr", lexer="basic",
+                  propagate_positions=True, maybe_placeholders=True)
+    return inline, _Build()
+
+
+def parse(text: str, file: str = "<input>", sources: SourceMap | None = None) -> S.Module:
+    """Parse one .shd file. Raises CompileError (with the source attached) on a syntax error."""
+    sources = sources or SourceMap()
+    sources.add(file, text)
+    if "\x00" in text:
+        line = text[: text.index("\x00")].count("\n") + 1
+        span = Span(file, line, 1, line, 2)
+        raise CompileError([error("file contains a NUL byte: is this a binary file?", span)], sources)
+    inline, builder = _parser()
+    builder.file = file
+    try:
+        tree = inline.parse(text)
+    except UnexpectedInput as exc:
+        raise CompileError([_friendly(exc, text, file, inline)], sources) from None
+    return builder.transform(tree)
+
+
+# ---- friendly syntax errors ----------------------------------------------------------------
+_PRETTY = {
+    "SEMICOLON": "';'", "LPAR": "'('", "RPAR": "')'", "LBRACE": "'{'", "RBRACE": "'}'",
+    "LSQB": "'['", "RSQB": "']'", "COMMA": "','", "DOT": "'.'", "COLON": "':'", "QMARK": "'?'",
+    "NAME": "a name", "FLOAT": "a number", "INT": "a number", "TYPE_NAME": "a type name",
+    "ASSIGN": "'='", "COMPOUND": "'+='", "EQ_OP": "'=='", "REL_OP": "a comparison", "ADD_OP": "'+' or '-'",
+    "MUL_OP": "'*' or '/'", "UNARY_OP": "'!'", "STRING": "a string", "INCDEC": "'++'",
+    "TRUE": "'true'", "FALSE": "'false'", "CONST": "'const'", "$END": "end of file",
+    "IF": "'if'", "ELSE": "'else'", "FOR": "'for'", "RETURN": "'return'", "IMPORT": "'import'",
+    "OROR": "'||'", "ANDAND": "'&&'",
+}
+_CHAR_HINTS = {
+    "%": "'%' is not an operator in shd; use mod(x, y)",
+    "&": "unexpected '&'; the logical and is '&&'",
+    "|": "unexpected '|'; the logical or is '||'",
+    "^": "'^' is not an operator in shd; use pow(x, y)",
+    '"': "unterminated string",
+    "#": "preprocessor directives are not supported; use 'import \"name\";' and 'const'",
+}
+
+
+def _pretty_token(tok: Token) -> str:
+    if tok.type == "$END":
+        return "end of file"
+    return f"'{tok.value}'"
+
+
+def _expected_list(expected: set[str]) -> str:
+    names = sorted({_PRETTY.get(e, e.lower()) for e in expected})
+    if len(names) > 6:
+        names = names[:6] + ["..."]
+    return ", ".join(names)
+
+
+def _previous_token(lexer: Lark, text: str, pos: int) -> Token | None:
+    prev = None
+    try:
+        for tok in lexer.lex(text):
+            if tok.start_pos >= pos:
+                break
+            prev = tok
+    except UnexpectedInput:
+        pass
+    return prev
+
+
+def _friendly(exc: UnexpectedInput, text: str, file: str, lexer: Lark):
+    if isinstance(exc, UnexpectedCharacters):
+        char = text[exc.pos_in_stream] if exc.pos_in_stream < len(text) else "?"
+        span = Span(file, exc.line, exc.column, exc.line, exc.column + 1)
+        hint = _CHAR_HINTS.get(char)
+        if char == "/" and text.startswith("/*", exc.pos_in_stream):
+            hint = "unterminated comment: '/*' has no matching '*/'"
+        if hint is None and (ord(char) < 32 or ord(char) > 126):
+            hint = f"unexpected character U+{ord(char):04X} (is this a binary or non-ASCII file?)"
+        return error(hint or f"unexpected character '{char}'", span)
+    if not isinstance(exc, UnexpectedToken):
+        span = Span(file, exc.line, exc.column, exc.line, exc.column + 1)
+        return error("syntax error", span)
+    tok, expected = exc.token, set(exc.expected)
+    if tok.type == "$END":
+        lines = text.splitlines() or [""]
+        line, col = len(lines), len(lines[-1]) + 1
+        span = Span(file, line, col, line, col + 1)
+        depth = text.count("{") - text.count("}")
+        if depth > 0:
+            return error(f"unexpected end of file: {depth} unclosed '{{'", span)
+        return error(f"unexpected end of file; expected {_expected_list(expected)}", span)
+    span = _tok_span(file, tok)
+    if tok.value == "/" and text.startswith("/*", tok.start_pos):
+        return error("unterminated comment: '/*' has no matching '*/'", span)
+    prev = _previous_token(lexer, text, tok.start_pos)
+    if prev is not None and "SEMICOLON" in expected and (tok.line > prev.end_line or tok.type == "RBRACE"):
+        after = Span(file, prev.end_line, prev.end_column, prev.end_line, prev.end_column + 1)
+        return error(f"expected ';' after {_pretty_token(prev)}", after)
+    if "ASSIGN" in expected and tok.type == "SEMICOLON" and "RPAR" not in expected:
+        return error("an expression on its own is not a statement; expected an assignment", span)
+    if prev is not None and prev.type == "NAME" and tok.type == "ASSIGN" and "LPAR" in expected:
+        return error("global variables must be declared 'const'", span)
+    if tok.type == "TYPE_NAME" and "NAME" in expected:
+        return error(f"'{tok.value}' is a type name and cannot be used as a name", span)
+    if tok.type in {"IF", "FOR", "RETURN"} and "RBRACE" not in expected:
+        return error(f"{_pretty_token(tok)} is only allowed inside a function body", span)
+    if tok.type == "ELSE":
+        return error("'else' without a matching 'if'", span)
+    if tok.type == "RPAR" and "RPAR" not in expected:
+        return error("unmatched ')'", span)
+    if tok.type == "RBRACE" and "RBRACE" not in expected:
+        return error(f"unexpected '}}'; expected {_expected_list(expected)}", span)
+    return error(f"unexpected {_pretty_token(tok)}; expected {_expected_list(expected)}", span)
+
+
+__all__ = ["parse", "GRAMMAR_PATH", "Note"]

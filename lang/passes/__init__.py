@@ -1,0 +1,1 @@
+"""DAG passes, one per module, each named after its one public function."""
