@@ -1,0 +1,126 @@
+"""The shd command line: output formats, exit codes, rendering."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from shd_cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+RINGS = ROOT / "examples" / "rings.shd"
+
+
+def shd(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.fixture
+def prog(tmp_path):
+    def write(src: str, name="p.shd"):
+        f = tmp_path / name
+        f.write_text(src)
+        return f
+    return write
+
+
+def test_eval_scalar_and_vector(capsys, prog):
+    f = prog("vec3 main(float x, vec2 p) { return vec3(x, p * 2.0); }")
+    code, out, _ = shd(capsys, "eval", f, "-i", "x=0.5", "--input", "p=1,2")
+    assert code == 0 and out.strip() == "vec3(0.5, 2.0, 4.0)"
+    code, out, _ = shd(capsys, "eval", f, "-i", "x=1", "-i", "p=3")  # one number fills all lanes
+    assert out.strip() == "vec3(1.0, 6.0, 6.0)"
+
+
+def test_eval_json(capsys, prog):
+    f = prog("float main(float x) { return x / 0.0; }")
+    code, out, _ = shd(capsys, "eval", f, "-i", "x=1", "--json")
+    assert code == 0
+    assert json.loads(out) == {"type": "float", "mean": ["inf"], "variance": [0.0]}
+
+
+def test_eval_bool_and_entry(capsys, prog):
+    f = prog("bool other(float x, bool b) { return b && x > 0.0; }\n"
+             "float main(float x) { return x; }")
+    code, out, _ = shd(capsys, "eval", f, "--entry", "other", "-i", "x=1", "-i", "b=true")
+    assert code == 0 and out.strip() == "true"
+    code, _, err = shd(capsys, "eval", f, "--entry", "nope", "-i", "x=1")
+    assert code == 1 and "no entry function 'nope'" in err
+
+
+def test_check_reports_signature_and_library(capsys, prog):
+    code, out, _ = shd(capsys, "check", RINGS)
+    assert code == 0 and "vec3 main(float x, float y, float t)" in out
+    lib = prog("float helper(float a) { return a * 2.0; }", "lib.shd")
+    code, out, _ = shd(capsys, "check", lib)
+    assert code == 0 and "library, 1 functions checked" in out
+
+
+def test_all_errors_are_reported_together(capsys, prog):
+    f = prog("float main(float x) {\n  float a = y;\n  vec3 b = vec2(1.0);\n  return a + b;\n}")
+    code, _, err = shd(capsys, "check", f)
+    assert code == 1
+    assert f"{f}:2:13: error: undefined name 'y'" in err
+    assert f"{f}:3:12: error: the value of 'b' has type vec2, expected vec3" in err
+    assert "2 errors" in err or "3 errors" in err
+    assert "  float a = y;\n              ^" in err  # the source line and a caret
+
+
+def test_dag_listing(capsys):
+    code, out, _ = shd(capsys, "dag", RINGS)
+    lines = out.splitlines()
+    assert code == 0 and lines[0].startswith("# vec3 main(")
+    count = int(lines[1].split()[1])
+    body = [l for l in lines if l.startswith("%")]
+    assert len(body) == count and lines[-1].startswith("output vec3(")
+
+
+def test_help_explains(capsys):
+    for argv in (["--help"], ["eval", "--help"], ["render", "--help"]):
+        code, out, _ = shd(capsys, *argv)
+        assert code == 0 and "usage: shd" in out
+    assert "exit codes" in shd(capsys, "--help")[1]
+
+
+def test_console_script_runs_as_a_module():
+    r = subprocess.run([sys.executable, "-m", "shd_cli", "check", str(RINGS)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0 and "ok" in r.stdout
+
+
+oiio = pytest.importorskip("OpenImageIO")
+
+
+def read(path):
+    inp = oiio.ImageInput.open(str(path))
+    data = inp.read_image()
+    inp.close()
+    return data
+
+
+def test_render_png_and_exr(capsys, tmp_path):
+    png, exr = tmp_path / "r.png", tmp_path / "r.exr"
+    code, out, _ = shd(capsys, "render", RINGS, "--size", "48x32", "-o", png)
+    assert code == 0 and "wrote" in out and " ms " in out
+    code, _, _ = shd(capsys, "render", RINGS, "--size", "48x32", "-o", exr)
+    a, b = read(png), read(exr)
+    assert a.shape == (32, 48, 3) and b.shape == (32, 48, 3)
+    assert np.allclose(a, np.clip(b, 0, 1), atol=1 / 255 + 1e-6)
+
+
+def test_failed_render_leaves_existing_output_alone(capsys, tmp_path, prog):
+    target = tmp_path / "keep.png"
+    target.write_bytes(b"precious")
+    bad = prog("vec3 main(float x, float y) { return vec2(x, y); }", "bad.shd")
+    code, _, _ = shd(capsys, "render", bad, "-o", target)
+    assert code == 1 and target.read_bytes() == b"precious"
+    wrong = prog("vec2 main(float x, float y) { return vec2(x, y); }", "wrong.shd")
+    code, _, err = shd(capsys, "render", wrong, "-o", target)
+    assert code == 1 and "must return float or vec3" in err and target.read_bytes() == b"precious"
+    assert shd(capsys, "render", RINGS, "-o", tmp_path / "x.jpg")[0] == 2
+    assert shd(capsys, "render", RINGS, "--size", "0x3", "-o", target)[0] == 2
+    assert target.read_bytes() == b"precious"
