@@ -37,7 +37,8 @@ def _arity(ctx: Ctx, name: str, args, call: Span, counts: tuple[int, ...]) -> bo
     return False
 
 
-def _floats(ctx: Ctx, name: str, args: list[Value], spans: list[Span]) -> list[Value] | None:
+def _floats(ctx: Ctx, name: str, args: list[Value], spans: list[Span],
+            call: Span) -> list[Value] | None:
     """Promote ints, require float/vecN, and check that vector sizes agree."""
     out, ok = [], True
     for i, (v, span) in enumerate(zip(args, spans), 1):
@@ -51,7 +52,7 @@ def _floats(ctx: Ctx, name: str, args: list[Value], spans: list[Span]) -> list[V
     sizes = {v.type for v in out if v.type.is_vector}
     if len(sizes) > 1:
         names = " and ".join(sorted(str(t) for t in sizes))
-        ctx.error(f"arguments of '{name}' mix vector sizes ({names})", spans[0])
+        ctx.error(f"arguments of '{name}' mix vector sizes ({names})", call)
         return None
     return out
 
@@ -64,7 +65,7 @@ def _map(opname: str, counts: tuple[int, ...]) -> Handler:
     def handler(ctx, args, spans, call):
         if not _arity(ctx, opname, args, call, counts):
             return ERR
-        fl = _floats(ctx, opname, args, spans)
+        fl = _floats(ctx, opname, args, spans, call)
         if fl is None:
             return ERR
         return lanewise(ctx.b, opname, fl, _result_type(fl), call)
@@ -74,7 +75,7 @@ def _map(opname: str, counts: tuple[int, ...]) -> Handler:
 def _atan(ctx, args, spans, call):
     if not _arity(ctx, "atan", args, call, (1, 2)):
         return ERR
-    fl = _floats(ctx, "atan", args, spans)
+    fl = _floats(ctx, "atan", args, spans, call)
     if fl is None:
         return ERR
     return lanewise(ctx.b, "atan" if len(fl) == 1 else "atan2", fl, _result_type(fl), call)
@@ -87,7 +88,7 @@ def _arith(ctx: Ctx, opname: str, a: Value, c: Value, span: Span) -> Value:
 def _mix(ctx, args, spans, call):
     if not _arity(ctx, "mix", args, call, (3,)):
         return ERR
-    fl = _floats(ctx, "mix", args, spans)
+    fl = _floats(ctx, "mix", args, spans, call)
     if fl is None:
         return ERR
     x, y, t = fl
@@ -107,7 +108,7 @@ def dot_lanes(ctx: Ctx, a: Value, c: Value, span: Span) -> Value:
 def _same_width(ctx: Ctx, name: str, args, spans, call, count: int) -> list[Value] | None:
     if not _arity(ctx, name, args, call, (count,)):
         return None
-    fl = _floats(ctx, name, args, spans)
+    fl = _floats(ctx, name, args, spans, call)
     if fl is None:
         return None
     if len({v.type for v in fl}) > 1:

@@ -7,6 +7,7 @@ poisoned ERR value, which silences follow-on errors from the same expression.
 from __future__ import annotations
 
 import difflib
+import math
 from typing import TYPE_CHECKING
 
 from . import syntax as S
@@ -36,7 +37,7 @@ def swizzle_indices(field: str, width: int) -> list[int] | str:
                 return f"swizzle '.{field}' has more than 4 components"
             idx = [letters.index(ch) for ch in field]
             if max(idx) >= width:
-                return f"swizzle '.{field}' reads a component a vec{width} does not have"
+                return f"swizzle '.{field}' names a component that a vec{width} does not have"
             return idx
     return f"'.{field}' is not a swizzle (use components from one of xyzw, rgba, stpq)"
 
@@ -64,8 +65,8 @@ class ExprChecker:
                 out.append(self.combine(e, args, frame))
         return out[0]
 
-    def err(self, msg: str, span: Span | None, *notes: Note) -> Value:
-        return self.c.error(msg, span, *notes)
+    def err(self, msg: str, span: Span | None, *notes: Note, value_dependent=False) -> Value:
+        return self.c.error(msg, span, *notes, value_dependent=value_dependent)
 
     def combine(self, e: S.Expr, args: list[Value], frame: "Frame") -> Value:
         b = self.b
@@ -108,6 +109,9 @@ class ExprChecker:
 
     def binary(self, e: S.Binary, a: Value, c: Value) -> Value:
         op = e.op
+        if a.is_error or c.is_error:
+            return ERR
+        types = f"{a.type} and {c.type}"  # as written, before int → float promotion
         if op in ("&&", "||"):
             if a.type != BOOL or c.type != BOOL:
                 return self.err(f"'{op}' needs bool operands, got {a.type} and {c.type}", e.op_span)
@@ -118,7 +122,7 @@ class ExprChecker:
         a, c = as_float(self.b, a, e.left.span), as_float(self.b, c, e.right.span)
         if op in _ARITH:
             if not (is_floaty(a.type) and is_floaty(c.type)):
-                return self.err(f"cannot apply '{op}' to {a.type} and {c.type}", e.op_span)
+                return self.err(f"cannot apply '{op}' to {types}", e.op_span)
             if a.type.is_vector and c.type.is_vector and a.type != c.type:
                 return self.err(f"cannot apply '{op}' to {a.type} and {c.type}: vector sizes "
                                 "differ", e.op_span)
@@ -128,12 +132,12 @@ class ExprChecker:
             if a.type != FLOAT or c.type != FLOAT:
                 hint = (Note("compare components, e.g. a.x < b.x"),) if (
                     a.type.is_vector or c.type.is_vector) else ()
-                return self.err(f"'{op}' compares two floats, got {a.type} and {c.type}",
+                return self.err(f"'{op}' compares two floats, got {types}",
                                 e.op_span, *hint)
             return Value(BOOL, (self.b.apply(_COMPARE[op], (a.lanes[0], c.lanes[0]), e.span),))
         # == and !=
         if a.type != c.type:
-            return self.err(f"cannot compare {a.type} with {c.type}", e.op_span)
+            return self.err(f"cannot compare {types.replace(' and ', ' with ')}", e.op_span)
         lanes = [self.b.apply("eq" if op == "==" else "ne", (x, y), e.span)
                  for x, y in zip(a.lanes, c.lanes)]
         total = lanes[0]
@@ -147,7 +151,7 @@ class ExprChecker:
             return int_value(x + y if op == "+" else x - y if op == "-" else x * y)
         if op == "/":
             if y == 0:
-                return self.err("integer division by zero", e.span)
+                return self.err("integer division by zero", e.span, value_dependent=True)
             q = abs(x) // abs(y)
             return int_value(q if (x >= 0) == (y >= 0) else -q)
         result = {"<": x < y, "<=": x <= y, ">": x > y, ">=": x >= y, "==": x == y,
@@ -182,7 +186,11 @@ class ExprChecker:
             if v.type == INT:
                 return v
             if v.type in (FLOAT, BOOL) and is_constant(b, v):
-                return int_value(int(b.node(v.lanes[0]).value))
+                x = b.node(v.lanes[0]).value
+                if not math.isfinite(x):
+                    return self.err(f"int(...) of a non-finite value ({x})", span,
+                                    value_dependent=True)
+                return int_value(int(x))
             return self.err("int(...) needs a compile-time constant float or bool; ints exist "
                             "only at compile time", span)
         if t == FLOAT:
@@ -236,6 +244,6 @@ class ExprChecker:
             self.err(f"a vector index must be a compile-time int, got {i.type}", span)
             return None
         if not 0 <= i.int_value < t.lanes:
-            self.err(f"index {i.int_value} is out of range for {t}", span)
+            self.err(f"index {i.int_value} is out of range for {t}", span, value_dependent=True)
             return None
         return i.int_value

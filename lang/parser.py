@@ -205,25 +205,63 @@ def _expected_list(expected: set[str]) -> str:
     return ", ".join(names)
 
 
-def _previous_token(lexer: Lark, text: str, pos: int) -> Token | None:
-    prev = None
+def _tokens_before(lexer: Lark, text: str, pos: int) -> list[Token]:
+    toks: list[Token] = []
     try:
         for tok in lexer.lex(text):
             if tok.start_pos >= pos:
                 break
-            prev = tok
+            toks.append(tok)
     except UnexpectedInput:
         pass
-    return prev
+    return toks
+
+
+def _unterminated_comment(text: str, file: str, upto: int):
+    """The place of a '/*' before `upto` that has no '*/' (outside // comments), if any."""
+    i = 0
+    while i < upto:
+        if text.startswith("//", i):
+            nl = text.find("\n", i)
+            i = len(text) if nl < 0 else nl
+        elif text.startswith("/*", i):
+            end = text.find("*/", i + 2)
+            if end < 0:
+                line = text.count("\n", 0, i) + 1
+                col = i - (text.rfind("\n", 0, i) + 1) + 1
+                return error("unterminated comment: '/*' has no matching '*/'",
+                             Span(file, line, col, line, col + 2))
+            i = end + 2
+        else:
+            i += 1
+    return None
+
+
+_UNSUPPORTED = {
+    "while": "'while' loops are not supported; use a for loop with constant bounds",
+    "do": "'do' loops are not supported; use a for loop with constant bounds",
+    "switch": "'switch' is not supported; use if/else or select()",
+    "break": "'break' is not supported (loops are unrolled); use if/else inside the loop",
+    "continue": "'continue' is not supported (loops are unrolled); use if/else inside the loop",
+    "struct": "'struct' is not supported; pass vectors and floats",
+    "discard": "'discard' is not supported",
+}
+_ENDS_EXPR = {"NAME", "FLOAT", "INT", "RPAR", "RSQB", "TRUE", "FALSE"}
+_STARTS_STMT = {"TYPE_NAME", "IF", "FOR", "RETURN", "CONST", "RBRACE"}
+_TYPE_NAMES = ["float", "bool", "int", "vec2", "vec3", "vec4"]
 
 
 def _friendly(exc: UnexpectedInput, text: str, file: str, lexer: Lark):
+    pos = getattr(exc, "pos_in_stream", None) or 0
+    if isinstance(exc, UnexpectedToken) and exc.token.type == "$END":
+        pos = len(text)
+    comment = _unterminated_comment(text, file, max(pos, 1) + 1)
+    if comment is not None:
+        return comment
     if isinstance(exc, UnexpectedCharacters):
         char = text[exc.pos_in_stream] if exc.pos_in_stream < len(text) else "?"
         span = Span(file, exc.line, exc.column, exc.line, exc.column + 1)
         hint = _CHAR_HINTS.get(char)
-        if char == "/" and text.startswith("/*", exc.pos_in_stream):
-            hint = "unterminated comment: '/*' has no matching '*/'"
         if hint is None and (ord(char) < 32 or ord(char) > 126):
             hint = f"unexpected character U+{ord(char):04X} (is this a binary or non-ASCII file?)"
         return error(hint or f"unexpected character '{char}'", span)
@@ -231,36 +269,81 @@ def _friendly(exc: UnexpectedInput, text: str, file: str, lexer: Lark):
         span = Span(file, exc.line, exc.column, exc.line, exc.column + 1)
         return error("syntax error", span)
     tok, expected = exc.token, set(exc.expected)
+    toks = _tokens_before(lexer, text, pos)
+    prev = toks[-1] if toks else None
+    before = toks[-2] if len(toks) > 1 else None
+    depth = sum(t.type == "LBRACE" for t in toks) - sum(t.type == "RBRACE" for t in toks)
     if tok.type == "$END":
         lines = text.splitlines() or [""]
         line, col = len(lines), len(lines[-1]) + 1
         span = Span(file, line, col, line, col + 1)
-        depth = text.count("{") - text.count("}")
         if depth > 0:
             return error(f"unexpected end of file: {depth} unclosed '{{'", span)
         return error(f"unexpected end of file; expected {_expected_list(expected)}", span)
     span = _tok_span(file, tok)
-    if tok.value == "/" and text.startswith("/*", tok.start_pos):
-        return error("unterminated comment: '/*' has no matching '*/'", span)
-    prev = _previous_token(lexer, text, tok.start_pos)
+    after = (Span(file, prev.end_line, prev.end_column, prev.end_line, prev.end_column + 1)
+             if prev is not None else span)
+    if prev is not None and prev.type == "NAME" and prev.value in _UNSUPPORTED:
+        return error(_UNSUPPORTED[prev.value], _tok_span(file, prev))
+    if tok.type == "TYPE_NAME" and prev is not None and prev.type == "TYPE_NAME" and depth > 0:
+        return error(f"'{tok.value}' is a type name and cannot be used as a name", span)
+    if (tok.type == "LPAR" and prev is not None and prev.type == "NAME" and before is not None
+            and before.type == "TYPE_NAME" and depth > 0):
+        return error(f"expected '}}' before the definition of '{prev.value}': {depth} '{{' "
+                     "still open", _tok_span(file, before))
+    parens = sum(t.type == "LPAR" for t in toks) - sum(t.type == "RPAR" for t in toks)
+    if parens > 0 and "RPAR" in expected and tok.type in {"LBRACE", "SEMICOLON", "RBRACE"}:
+        return error(f"expected ')' before {_pretty_token(tok)}", span)
     if prev is not None and "SEMICOLON" in expected and (tok.line > prev.end_line or tok.type == "RBRACE"):
-        after = Span(file, prev.end_line, prev.end_column, prev.end_line, prev.end_column + 1)
         return error(f"expected ';' after {_pretty_token(prev)}", after)
+    if prev is not None and prev.type in _ENDS_EXPR and tok.type in _STARTS_STMT and depth > 0:
+        return error(f"expected ';' after {_pretty_token(prev)}", after)
+    if tok.type == "INCDEC":
+        name = prev.value if prev is not None and prev.type == "NAME" else None
+        if name:
+            return error(f"'{tok.value}' is only allowed as a for-loop update; write "
+                         f"{name} {tok.value[0]}= 1", span)
+        return error(f"'{tok.value}' is only allowed as a for-loop update (for a double "
+                     "negation write '- -x')", span)
+    if tok.type == "LPAR" and prev is not None and prev.type == "NAME" and "ASSIGN" in expected:
+        return error("a call on its own is not a statement: shd functions have no side effects",
+                     span)
+    if tok.type == "NAME" and prev is not None and prev.type == "NAME" and "ASSIGN" in expected:
+        return error(f"unknown type '{prev.value}'", _tok_span(file, prev),
+                     *_type_suggestion(prev.value))
     if "ASSIGN" in expected and tok.type == "SEMICOLON" and "RPAR" not in expected:
         return error("an expression on its own is not a statement; expected an assignment", span)
-    if prev is not None and prev.type == "NAME" and tok.type == "ASSIGN" and "LPAR" in expected:
+    if tok.type == "ASSIGN" and depth > 0:
+        return error("'=' assigns and is not allowed inside an expression; use '==' to compare",
+                     span)
+    if prev is not None and prev.type == "NAME" and tok.type == "ASSIGN" and expected == {"LPAR"}:
         return error("global variables must be declared 'const'", span)
     if tok.type == "TYPE_NAME" and "NAME" in expected:
         return error(f"'{tok.value}' is a type name and cannot be used as a name", span)
-    if tok.type in {"IF", "FOR", "RETURN"} and "RBRACE" not in expected:
+    if tok.type in {"IF", "FOR", "RETURN", "IMPORT"} and "NAME" in expected and depth > 0:
+        return error(f"{_pretty_token(tok)} is a keyword and cannot be used as a name", span)
+    if tok.type in {"IF", "FOR", "RETURN"} and depth == 0:
         return error(f"{_pretty_token(tok)} is only allowed inside a function body", span)
     if tok.type == "ELSE":
         return error("'else' without a matching 'if'", span)
-    if tok.type == "RPAR" and "RPAR" not in expected:
+    if tok.type == "RPAR" and prev is not None and prev.type == "COMMA":
+        return error("expected an argument after ','; remove the trailing comma", span)
+    if tok.type == "RPAR" and prev is not None and prev.type == "LPAR":
+        return error("expected an expression inside '()'", span)
+    if tok.type == "RPAR" and parens <= 0:
         return error("unmatched ')'", span)
-    if tok.type == "RBRACE" and "RBRACE" not in expected:
+    if tok.type == "RBRACE" and depth <= 0:
+        return error("unmatched '}'", span)
+    if tok.type == "RBRACE":
         return error(f"unexpected '}}'; expected {_expected_list(expected)}", span)
     return error(f"unexpected {_pretty_token(tok)}; expected {_expected_list(expected)}", span)
+
+
+def _type_suggestion(name: str) -> tuple[Note, ...]:
+    import difflib
+
+    close = difflib.get_close_matches(name, _TYPE_NAMES, n=1)
+    return (Note(f"did you mean '{close[0]}'?"),) if close else ()
 
 
 __all__ = ["parse", "GRAMMAR_PATH", "Note"]

@@ -5,8 +5,13 @@ Guarantees: user functions are inlined at each call (recursion is an error), con
 `select` under the branch condition, vectors are scalarized into lanes, constants are folded
 and equal subexpressions share one node. Every type error is collected; at the end a single
 CompileError carries all of them, sorted by position. Functions that are never called are
-checked too (with placeholder inputs), except those with `int` parameters, which can only be
-checked at a call site.
+checked too, with placeholder inputs (int parameters get 0).
+
+Code that is never built — the untaken side of an `if` on a compile-time constant, the body
+of a loop that runs zero times, statements after a `return`, uncalled functions — is still
+checked *speculatively*: on a throwaway copy of the state, reporting only the errors that do
+not depend on compile-time int values (an out-of-range `v[i]` in a branch that the value of
+`i` rules out is not an error).
 """
 from __future__ import annotations
 
@@ -62,14 +67,31 @@ class Checker:
         self.exprs = ExprChecker(self)
         self._seen: set[tuple] = set()
         self.true = self.b.const(True, "b")
+        self.speculative = 0  # > 0 while checking code that is never built
+        self.cycles: set[frozenset] = set()
 
     # ---- diagnostics -----------------------------------------------------------------------
-    def error(self, message: str, span: Span | None, *notes: Note) -> Value:
+    def error(self, message: str, span: Span | None, *notes: Note,
+              value_dependent: bool = False) -> Value:
+        """Record an error. `value_dependent` errors follow from compile-time int values and
+        are dropped in speculatively checked (never built) code."""
+        if value_dependent and self.speculative:
+            return ERR
         key = (message, span)
         if key not in self._seen:
             self._seen.add(key)
             self.diagnostics.append(Diagnostic(message, span, tuple(notes)))
         return ERR
+
+    def check_speculatively(self, frame: Frame, run) -> None:
+        """Type-check code that will not be built, on a throwaway copy of `frame`."""
+        self.speculative += 1
+        try:
+            copy = frame.snapshot()
+            copy.ret_cond = self.b.const(False, "b")
+            run(copy)
+        finally:
+            self.speculative -= 1
 
     def resolve_type(self, ref: S.TypeRef, what: str) -> Type:
         t = BY_NAME.get(ref.name)
@@ -80,23 +102,24 @@ class Checker:
 
     # ---- top level ---------------------------------------------------------------------------
     def declare(self, modules: list[S.Module]) -> None:
+        """Register names in source order; then evaluate consts, which may call any function."""
         where: dict[str, Span] = {}
-        for module in modules:
-            for item in module.items:
-                if isinstance(item, S.Import):
-                    continue
-                span = item.name_span
-                if item.name in where or item.name in BUILTINS or item.name in BY_NAME:
-                    prev = where.get(item.name)
-                    note = (Note("previously defined here", prev),) if prev else (
-                        Note(f"'{item.name}' is a builtin"),)
-                    self.error(f"redefinition of '{item.name}'", span, *note)
-                    continue
-                where[item.name] = span
-                if isinstance(item, S.Function):
-                    self.functions[item.name] = item
-                else:
-                    self.declare_const(item)
+        consts = []
+        for item in (i for m in modules for i in m.items if not isinstance(i, S.Import)):
+            span = item.name_span
+            if item.name in where or item.name in BUILTINS or item.name in BY_NAME:
+                prev = where.get(item.name)
+                note = (Note("previously defined here", prev),) if prev else (
+                    Note(f"'{item.name}' is a builtin"),)
+                self.error(f"redefinition of '{item.name}'", span, *note)
+                continue
+            where[item.name] = span
+            if isinstance(item, S.Function):
+                self.functions[item.name] = item
+            else:
+                consts.append(item)
+        for item in consts:
+            self.declare_const(item)
 
     def declare_const(self, item: S.ConstDecl) -> None:
         t = self.resolve_type(item.type, f"const '{item.name}'")
@@ -136,7 +159,11 @@ class Checker:
     def call_function(self, fn: S.Function, args: list[Value], spans: list[Span],
                       span: Span) -> Value:
         if fn.name in self.call_stack:
-            chain = " -> ".join(self.call_stack[self.call_stack.index(fn.name):] + [fn.name])
+            cycle = self.call_stack[self.call_stack.index(fn.name):]
+            if frozenset(cycle) in self.cycles:
+                return ERR
+            self.cycles.add(frozenset(cycle))
+            chain = " -> ".join(cycle + [fn.name])
             return self.error(f"recursive call to '{fn.name}' ({chain}): functions are "
                               "inlined, so recursion is not supported", span,
                               Note(f"'{fn.name}' is defined here", fn.name_span))
@@ -158,10 +185,12 @@ class Checker:
             self.exec_block(fn.body, frame, new_scope=False)
         finally:
             self.call_stack.pop()
+        if ret_type == ERROR:
+            return ERR
         if frame.ret_cond != self.true:
             self.error(f"not every path through '{fn.name}' returns a value", fn.name_span)
             return ERR
-        if ret_type == ERROR or frame.ret is None:
+        if frame.ret is None:
             return ERR
         return frame.ret
 
@@ -169,9 +198,11 @@ class Checker:
     def exec_block(self, block: S.Block, frame: Frame, new_scope: bool = True) -> None:
         if new_scope:
             frame.scopes.append({})
-        for stmt in block.stmts:
-            if frame.ret_cond == self.true:
-                break  # unreachable after a return on every path
+        for i, stmt in enumerate(block.stmts):
+            if frame.ret_cond == self.true:  # unreachable after a return on every path
+                rest = S.Block(block.stmts[i:], stmt.span)
+                self.check_speculatively(frame, lambda f: self.exec_block(rest, f))
+                break
             self.exec_stmt(stmt, frame)
         if new_scope:
             frame.scopes.pop()
@@ -256,6 +287,9 @@ class Checker:
             self.error(f"cannot assign to const '{name}'", root.span,
                        Note("declared here", var.span))
             return
+        if var.state == "ok" and var.value.is_error:
+            self.exprs.eval(a.value, frame)  # report its errors; the target is already poisoned
+            return
         # Resolve the lanes the target names.
         lanes = list(range(max(var.type.lanes, 1)))
         t = var.type
@@ -278,21 +312,21 @@ class Checker:
             lanes = [lanes[i] for i in idx]
             t = vec_of(len(lanes))
         value = self.exprs.eval(a.value, frame)
-        if a.op != "=":
+        target = name + "".join(f".{l.field}" if isinstance(l, S.Member) else "[...]" for l in chain)
+        if a.op != "=" or chain:
             if var.state != "ok":
                 self.read_var(frame, name, root.span)
+                scope[name] = replace(var, value=ERR, state="ok")  # report it once
                 return
+        if a.op != "=":
             current = var.value if not chain else Value(t, tuple(var.value.lanes[i] for i in lanes))
             value = self.exprs.binary(S.Binary(_COMPOUND[a.op], a.target, a.value, a.span,
                                                a.span), current, value)
-        value = self.convert(value, t, a.value.span, f"the value assigned to '{name}'")
+        value = self.convert(value, t, a.value.span, f"the value assigned to '{target}'")
         if value.is_error:
             return
         if not chain:
             scope[name] = replace(var, value=value, state="ok")
-            return
-        if var.state != "ok":
-            self.read_var(frame, name, root.span)
             return
         new = list(var.value.lanes)
         for i, lane in zip(lanes, value.lanes):
@@ -308,9 +342,11 @@ class Checker:
             return
         c = cond.lanes[0]
         if self.b.is_const(c):
-            branch = s.then if self.b.node(c).value else s.other
-            if branch is not None:
-                self.exec_scoped(branch, frame)
+            taken, dead = (s.then, s.other) if self.b.node(c).value else (s.other, s.then)
+            if dead is not None:
+                self.check_speculatively(frame, lambda f: self.exec_scoped(dead, f))
+            if taken is not None:
+                self.exec_scoped(taken, frame)
             return
         then = frame.snapshot()
         self.exec_scoped(s.then, then)
@@ -378,10 +414,12 @@ class Checker:
                            "are unrolled, so their bounds must be known", s.cond.span)
                 break
             if not self.b.node(cond.lanes[0]).value:
+                if count == 0:  # a zero-trip loop: its body is still checked
+                    self.check_speculatively(frame, lambda f: self.exec_scoped(s.body, f))
                 break
             if count == MAX_UNROLL:
                 self.error(f"loop runs more than {MAX_UNROLL} iterations (loops are unrolled)",
-                           s.span)
+                           s.span, value_dependent=True)
                 break
             self.exec_scoped(s.body, frame)
             if frame.ret_cond == self.true:
@@ -408,8 +446,8 @@ class Checker:
     def placeholders(self, fn: S.Function, prefix: str) -> tuple[list[Value], list[InputDecl]]:
         values, decls = [], []
         for p in fn.params:
-            t = BY_NAME.get(p.type.name, ERROR)
-            if t in (VOID, ERROR, INT):
+            t = self.resolve_type(p.type, f"parameter '{p.name}'")
+            if t in (ERROR, INT):
                 values.append(ERR if t != INT else int_value(0))
                 continue
             kind = "b" if t == BOOL else "f"
@@ -427,9 +465,14 @@ def build_dag(modules: list[S.Module], entry: str | None, sources: SourceMap) ->
     ck = Checker(sources)
     ck.declare(modules)
     for fn in ck.functions.values():
-        if fn.name != entry and not any(p.type.name == "int" for p in fn.params):
+        if fn.name != entry:
             values, _ = ck.placeholders(fn, f"#{fn.name}.")
-            ck.call_function(fn, values, [p.span for p in fn.params], fn.name_span)
+            call = lambda f, fn=fn, values=values: ck.call_function(  # noqa: E731
+                fn, values, [p.span for p in fn.params], fn.name_span)
+            if any(p.type.name == "int" for p in fn.params):
+                ck.check_speculatively(Frame(None, VOID, [], None, ck.true), call)
+            else:
+                call(None)
     fn = ck.functions.get(entry) if entry is not None else None
     decls: list[InputDecl] = []
     out = ERR
