@@ -6,6 +6,7 @@ back in dependency order, imports first.
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from . import syntax as S
@@ -25,12 +26,20 @@ def read_source(path: Path) -> str:
     except OSError as exc:
         raise InputError(f"cannot read '{path}': {exc.strerror}") from None
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8").removeprefix("\ufeff")  # a byte-order mark is not code
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
         col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
         span = Span(str(path), line, col, line, col + 1)
         raise CompileError([error("file is not UTF-8 text (is it a binary file?)", span)]) from None
+
+
+def display_name(path: Path) -> str:
+    """A path as diagnostics show it: relative to the working directory when inside it."""
+    try:
+        return str(path.relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
 
 
 def resolve(name: str, importer: Path) -> Path:
@@ -61,12 +70,13 @@ def load_program(text: str, file: str, sources: SourceMap | None = None) -> tupl
                 if not target.is_file():
                     where = "stdlib/" if not item.path.endswith(".shd") else str(mpath.parent) + "/"
                     errors.append(error(f"cannot find module '{item.path}'", item.span,
-                                        Note(f"looked for {target} (in {where})")))
+                                        Note(f"looked for {display_name(target)} (in {where})")))
                     continue
                 try:
-                    child = parse(read_source(target), str(target), sources)
+                    child = parse(read_source(target), display_name(target), sources)
                 except CompileError as exc:
-                    errors.extend(exc.diagnostics)
+                    note = Note(f"in the module imported here", item.span)
+                    errors.extend(replace(d, notes=d.notes + (note,)) for d in exc.diagnostics)
                     continue
                 stack.append((child, target, iter(child.items)))
                 break

@@ -117,3 +117,19 @@ def test_internal_errors_are_reported_as_bugs(monkeypatch, capsys, tmp_path):
     f.write_text("float main(float x) { return x; }")
     code, _, err = shd(capsys, "check", str(f))
     assert code == 70 and "internal error" in err and "bug in shd" in err
+
+
+def test_byte_order_mark_is_accepted(tmp_path, capsys):
+    f = tmp_path / "bom.shd"
+    f.write_bytes(b"\xef\xbb\xbffloat main(float x) { return x * 2.0; }")
+    code, out, _ = shd(capsys, "eval", str(f), "-i", "x=1")
+    assert code == 0 and out.strip() == "2.0"
+
+
+def test_error_in_an_imported_file_names_the_import(tmp_path, capsys):
+    (tmp_path / "lib.shd").write_text("float helper(float a) {\n  return a +;\n}\n")
+    main_file = tmp_path / "main.shd"
+    main_file.write_text('import "lib.shd";\nfloat main(float x) { return helper(x); }\n')
+    code, _, err = shd(capsys, "check", str(main_file))
+    assert code == 1 and "lib.shd:2:13: error:" in err
+    assert f"{main_file}:1:1: note: in the module imported here" in err
