@@ -6,6 +6,7 @@ argument broadcasts against vector ones (a superset of GLSL's genType/float over
 """
 from __future__ import annotations
 
+import math
 from typing import Callable, Protocol
 
 from .dag import DagBuilder
@@ -162,6 +163,41 @@ def _cross(ctx, args, spans, call):
     return Value(VEC3, (term(a1, b2, a2, b1), term(a2, b0, a0, b2), term(a0, b1, a1, b0)))
 
 
+def _scaled(factor: float, name: str) -> Handler:
+    def handler(ctx, args, spans, call):
+        if not _arity(ctx, name, args, call, (1,)):
+            return ERR
+        fl = _floats(ctx, name, args, spans, call)
+        if fl is None:
+            return ERR
+        k = Value(FLOAT, (ctx.b.const(factor),))
+        return _arith(ctx, "mul", fl[0], k, call)
+    return handler
+
+
+def _round(ctx, args, spans, call):
+    """round(x) = floor(x + 0.5): halves round up (GLSL leaves the direction open)."""
+    if not _arity(ctx, "round", args, call, (1,)):
+        return ERR
+    fl = _floats(ctx, "round", args, spans, call)
+    if fl is None:
+        return ERR
+    half = Value(FLOAT, (ctx.b.const(0.5),))
+    return lanewise(ctx.b, "floor", [_arith(ctx, "add", fl[0], half, call)], fl[0].type, call)
+
+
+def _trunc(ctx, args, spans, call):
+    """trunc(x) = sign(x) * floor(|x|): rounds toward zero."""
+    if not _arity(ctx, "trunc", args, call, (1,)):
+        return ERR
+    fl = _floats(ctx, "trunc", args, spans, call)
+    if fl is None:
+        return ERR
+    x = fl[0]
+    mag = lanewise(ctx.b, "floor", [lanewise(ctx.b, "abs", [x], x.type, call)], x.type, call)
+    return _arith(ctx, "mul", lanewise(ctx.b, "sign", [x], x.type, call), mag, call)
+
+
 def _select(ctx, args, spans, call):
     if not _arity(ctx, "select", args, call, (3,)):
         return ERR
@@ -172,11 +208,9 @@ def select_values(ctx: Ctx, cond: Value, a: Value, other: Value, spans, call, wh
     """Shared by select(), the ternary operator: a bool scalar picks lanes of a or other."""
     if cond.type != BOOL:
         return ctx.error(f"the condition of {what} must be bool, got {cond.type}", spans[0])
-    if a.type == INT and other.type == INT:
-        if ctx.b.is_const(cond.lanes[0]):
-            return a if ctx.b.node(cond.lanes[0]).value else other
-        return ctx.error(f"both sides of {what} are int, which exists only at compile time; "
-                         "use float values", call)
+    if a.type == INT and other.type == INT and ctx.b.is_const(cond.lanes[0]):
+        return a if ctx.b.node(cond.lanes[0]).value else other
+    # Under a runtime condition two int sides become floats: ints exist only at compile time.
     a, other = as_float(ctx.b, a, spans[1]), as_float(ctx.b, other, spans[2])
     if a.type != other.type:
         return ctx.error(f"the two sides of {what} have different types ({a.type} and "
@@ -189,7 +223,9 @@ BUILTINS: dict[str, Handler] = {
     **{n: _map(n, (2,)) for n in _BINARY},
     **{n: _map(n, (3,)) for n in _TERNARY},
     "atan": _atan, "mix": _mix, "dot": _dot, "length": _length, "distance": _distance,
-    "normalize": _normalize, "cross": _cross, "select": _select,
+    "normalize": _normalize, "cross": _cross, "select": _select, "round": _round,
+    "trunc": _trunc, "radians": _scaled(math.pi / 180.0, "radians"),
+    "degrees": _scaled(180.0 / math.pi, "degrees"),
 }
 
 __all__ = ["BUILTINS", "Ctx", "select_values", "dot_lanes", "ERROR"]

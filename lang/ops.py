@@ -13,7 +13,8 @@ Degenerate cases are defined here, not left to the platform:
   mirrored (decreasing) curve; e0 == e1 is step(e0, x).
 - step(e, x) = x < e ? 0 : 1, sign(0) = 0, fract(x) = x - floor(x),
   mod(x, y) = x - y*floor(x/y) (floored; mod(x, 0) is NaN).
-- IEEE results elsewhere: log(0) = -inf, sqrt(-1) = NaN, inversesqrt(0) = inf,
+- IEEE results elsewhere: log(0) = -inf, sqrt(-1) = NaN, inversesqrt(+0) = inf and
+  inversesqrt(-0) = -inf (it is 1/sqrt(x)),
   pow(negative, non-integer) = NaN, pow(0, 0) = 1, atan(0, 0) = 0.
 """
 from __future__ import annotations
