@@ -38,21 +38,41 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--entry", metavar="NAME", default="main", help="entry function (default: main)")
     d.set_defaults(handler=commands.cmd_dag)
 
-    e = sub.add_parser("eval", help="evaluate a program at one point",
+    e = sub.add_parser("eval", help="evaluate (and smooth) a program at one point",
                        description="Evaluate the entry function with the interpreter. Each "
                        "parameter gets a value with --input NAME=VALUE; VALUE is a number, "
                        "or a comma list for a vector (vec3: 1,2,3; one number fills all lanes); "
-                       "bool parameters take true/false.",
-                       epilog="example: shd eval examples/rings.shd --input x=10 --input y=20.5 "
-                       "--input t=0")
+                       "bool parameters take true/false. NAME=MEAN:SIGMA makes the input a "
+                       "Gaussian with that mean and standard deviation (per lane, independent); "
+                       "then the program is smoothed (with --rule, default gaussian, or "
+                       "--schedule) and the smoothed mean and variance of each output lane are "
+                       "printed.",
+                       epilog="examples:\n  shd eval examples/rings.shd --input x=10 --input "
+                       "y=20.5 --input t=0\n  shd eval examples/rings.shd -i x=100:0.5 "
+                       "-i y=20.5:0.5 -i t=0 --rule gaussian --truth 100000",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     e.add_argument("file", metavar="FILE.shd")
     e.add_argument("--entry", metavar="NAME", default="main", help="entry function (default: main)")
     e.add_argument("--input", "-i", metavar="NAME=VALUE", action="append", default=[],
                    help="value of one entry parameter (repeat for each)")
+    e.add_argument("--rule", metavar="RULE",
+                   help="one rule for every node: exact, dorn, gaussian, gaussian:rho=affine|"
+                   "sampled, box, tent, truncated, mc:N (N in 2,4,8,16,32); where an op has no "
+                   "such rule, gaussian falls back to box, then exact ('shd rules' lists them)")
+    e.add_argument("--schedule", metavar="FILE.json",
+                   help="a saved schedule: per-node rule choices by node id ('shd dag' shows ids)")
+    e.add_argument("--truth", type=int, metavar="N",
+                   help="also print a seeded N-sample Monte-Carlo estimate of the convolution "
+                   "and the rule's error against it")
     e.add_argument("--json", action="store_true",
                    help='print {"type", "mean", "variance"} as JSON (lists, even for a scalar; '
                    'non-finite numbers as the strings "nan", "inf", "-inf")')
     e.set_defaults(handler=commands.cmd_eval)
+
+    ru = sub.add_parser("rules", help="list the smoothing rules of every op",
+                        description="Print, for every op, the smoothing rules it has (a "
+                        "markdown table generated from the rule registry).")
+    ru.set_defaults(handler=commands.cmd_rules)
 
     r = sub.add_parser("render", help="render an image from a pixel shader",
                        description="Render FILE's entry function over an image. The entry takes "

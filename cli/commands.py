@@ -8,11 +8,17 @@ from importlib import metadata
 
 import numpy as np
 
+from pathlib import Path
+
 from shd_lang.compile import check_file, compile_file
 from shd_lang.dag import Dag
+from shd_lang.diagnostics import InputError
 from shd_lang.interp import evaluate
+from shd_lang.rules.lower import LowerConfig, lower
+from shd_lang.rules.schedule import ChoiceError, Schedule
 from shd_lang.types import BOOL
 
+from .errors import UsageError
 from .inputs import bind, fmt_number, json_number, parse_inputs
 
 
@@ -71,8 +77,8 @@ def cmd_dag(args) -> int:
     return 0
 
 
-def format_value(dag: Dag, lanes: np.ndarray) -> str:
-    if dag.out_type == BOOL:
+def format_value(dag: Dag, lanes: np.ndarray, smoothed: bool = False) -> str:
+    if dag.out_type == BOOL and not smoothed:
         return "true" if lanes[0] != 0 else "false"
     text = [fmt_number(x) for x in lanes]
     if len(text) == 1:
@@ -80,17 +86,90 @@ def format_value(dag: Dag, lanes: np.ndarray) -> str:
     return f"{dag.out_type}({', '.join(text)})"
 
 
+def load_schedule(path: str) -> Schedule:
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise InputError(f"cannot read schedule '{path}': {exc.strerror or exc}") from None
+    try:
+        return Schedule.from_json(json.loads(text))
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}:{exc.lineno}:{exc.colno}: schedule is not valid JSON: "
+                         f"{exc.msg}") from None
+    except ChoiceError as exc:
+        raise InputError(f"{path}: {exc}") from None
+
+
+def schedule_from_args(args) -> Schedule | None:
+    if getattr(args, "schedule", None):
+        return load_schedule(args.schedule)
+    if getattr(args, "rule", None):
+        try:
+            return Schedule.uniform(args.rule)
+        except ChoiceError as exc:
+            raise UsageError(f"--rule: {exc}") from None
+    return None
+
+
+def truth(dag: Dag, means: dict, sigmas: dict, samples: int, seed: int = 0):
+    """Seeded N-sample Monte-Carlo estimate of the convolution: mean, variance, std. error."""
+    rng = np.random.default_rng(seed)
+    inputs = {}
+    for d in dag.inputs:
+        m = np.asarray(means[d.name], dtype=np.float64).reshape(d.type.lanes, 1)
+        s = np.asarray(sigmas.get(d.name, [0.0] * d.type.lanes), dtype=np.float64)
+        inputs[d.name] = m + s.reshape(-1, 1) * rng.standard_normal((d.type.lanes, samples))
+    vals = evaluate(dag, inputs, samples)
+    mean, var = vals.mean(axis=1), vals.var(axis=1)
+    return mean, var, np.sqrt(var / samples)
+
+
 def cmd_eval(args) -> int:
     dag = compile_file(args.file, args.entry)
-    values = bind(dag, parse_inputs(args.input))
-    out = evaluate(dag, values)[:, 0]
-    for i, x in enumerate(out):
+    means, sigmas = parse_inputs(args.input)
+    means = bind(dag, means)
+    sigmas = bind(dag, sigmas, "sigma")
+    schedule = schedule_from_args(args)
+    if args.truth is not None and args.truth < 1:
+        raise UsageError("--truth needs a positive number of samples")
+    smoothing = schedule is not None or any(x > 0 for v in sigmas.values() for x in v)
+    if smoothing:
+        schedule = schedule or Schedule.uniform("gaussian")
+        config = LowerConfig(sample_points={k: np.asarray(v, float) for k, v in means.items()})
+        sm = lower(dag, schedule, sigmas, config)
+        out = evaluate(sm.dag, means)[:, 0]
+        mean, var = out[: len(sm.means)], out[len(sm.means):]
+    else:
+        mean = evaluate(dag, means)[:, 0]
+        var = np.zeros_like(mean)
+    for i, x in enumerate(mean):
         if np.isnan(x):
             print(f"{args.file}: warning: output lane {i} of '{dag.entry}' is NaN",
                   file=sys.stderr)
-    if args.json:
-        print(json.dumps({"type": str(dag.out_type), "mean": [json_number(x) for x in out],
-                          "variance": [0.0] * len(out)}))
+    result = {"type": str(dag.out_type), "mean": [json_number(x) for x in mean],
+              "variance": [json_number(x) for x in var]}
+    lines = []
+    if smoothing:
+        lines += [f"mean      {format_value(dag, mean, smoothed=True)}",
+                  f"variance  {format_value(dag, var, smoothed=True)}"]
     else:
-        print(format_value(dag, out))
+        lines.append(format_value(dag, mean))
+    if args.truth:
+        t_mean, t_var, t_err = truth(dag, means, sigmas, args.truth)
+        result["truth"] = {"samples": args.truth, "mean": [json_number(x) for x in t_mean],
+                           "variance": [json_number(x) for x in t_var],
+                           "stderr": [json_number(x) for x in t_err]}
+        result["error"] = [json_number(x) for x in mean - t_mean]
+        lines += [f"truth     {format_value(dag, t_mean, smoothed=True)}  ({args.truth} "
+                  f"samples, std. error {format_value(dag, t_err, smoothed=True)})",
+                  f"  variance {format_value(dag, t_var, smoothed=True)}",
+                  f"error     {format_value(dag, mean - t_mean, smoothed=True)}"]
+    print(json.dumps(result) if args.json else "\n".join(lines))
+    return 0
+
+
+def cmd_rules(args) -> int:
+    from shd_lang.rules.table import rules_table
+
+    print(rules_table())
     return 0

@@ -59,6 +59,7 @@ class Dag:
     spans: dict[NodeId, Span] = field(default_factory=dict)
     entry: str = "main"
     sources: SourceMap | None = None
+    regions: dict[str, "Dag"] = field(default_factory=dict)  # bodies of mc nodes, by key
 
     def __len__(self) -> int:
         return len(self.nodes)
@@ -118,9 +119,9 @@ class DagBuilder:
         kind = kinds[1] if row.result == "T" else row.result
         return self._intern(Node(opname, args, kind), span)
 
-    def finish(self, inputs, outputs, out_type, entry, sources) -> Dag:
+    def finish(self, inputs, outputs, out_type, entry, sources, regions=None) -> Dag:
         from .passes.prune import prune
 
         dag = Dag(dict(self.nodes), tuple(inputs), tuple(outputs), out_type,
-                  dict(self.spans), entry, sources)
+                  dict(self.spans), entry, sources, dict(regions or {}))
         return prune(dag)

@@ -13,6 +13,7 @@ import numpy as np
 from .dag import Dag
 from .diagnostics import InputError
 from .ops import OPS
+from .rng import normals, stream_key
 
 
 def bind_inputs(dag: Dag, inputs: Mapping[str, object], n: int | None = None) -> tuple[dict, int]:
@@ -49,18 +50,53 @@ def bind_inputs(dag: Dag, inputs: Mapping[str, object], n: int | None = None) ->
     return out, n
 
 
-def evaluate(dag: Dag, inputs: Mapping[str, object], n: int | None = None) -> np.ndarray:
-    """Evaluate the DAG's output lanes at N points: an array of shape (lanes, N)."""
-    bound, n = bind_inputs(dag, inputs, n)
-    values: dict[str, np.ndarray] = {}
+def run_nodes(dag: Dag, bound: dict, n: int) -> dict[str, object]:
+    """Every node's value at n points; `bound` maps (input name, lane) to arrays."""
+    values: dict[str, object] = {}
     with np.errstate(all="ignore"):
         for nid, node in dag.nodes.items():
             if node.op == "const":
                 values[nid] = np.full(n, node.value)
             elif node.op == "input":
-                values[nid] = bound[node.attrs]
+                if node.attrs == ("#point", 0) and node.attrs not in bound:
+                    values[nid] = np.arange(n, dtype=np.float64)
+                else:
+                    values[nid] = bound[node.attrs]
+            elif node.op == "mc":
+                values[nid] = _run_mc(dag, node, [values[a] for a in node.args], n)
+            elif node.op in ("mc_mean", "mc_var"):
+                group = values[node.args[0]]
+                values[nid] = group[0 if node.op == "mc_mean" else 1][node.attrs[0]]
             else:
                 values[nid] = OPS[node.op].fn(*(values[a] for a in node.args))
+    return values
+
+
+def _run_mc(dag: Dag, node, args: list, n: int):
+    """A Monte-Carlo group: its body on `samples` draws of each input, per point."""
+    key, samples, seed = node.attrs
+    body = dag.regions[key]
+    points = args[-1]
+    bound = {}
+    for j in range((len(args) - 1) // 2):
+        mean, var = args[2 * j], args[2 * j + 1]
+        z = normals(stream_key(key, j, seed), points, samples)
+        x = mean[:, None] + np.sqrt(np.maximum(var, 0.0))[:, None] * z
+        bound[("#in", j)] = x.ravel()
+    vals = run_nodes(body, bound, n * samples)
+    means, variances = [], []
+    for o in body.outputs:
+        v = np.broadcast_to(vals[o], (n * samples,)).reshape(n, samples)
+        m = v.mean(axis=1)
+        means.append(m)
+        variances.append(np.maximum((v * v).mean(axis=1) - m * m, 0.0))
+    return means, variances
+
+
+def evaluate(dag: Dag, inputs: Mapping[str, object], n: int | None = None) -> np.ndarray:
+    """Evaluate the DAG's output lanes at N points: an array of shape (lanes, N)."""
+    bound, n = bind_inputs(dag, inputs, n)
+    values = run_nodes(dag, bound, n)
     if not dag.outputs:
         return np.zeros((0, n))
     return np.stack([np.broadcast_to(values[o], (n,)) for o in dag.outputs]).astype(np.float64)

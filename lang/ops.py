@@ -19,6 +19,7 @@ Degenerate cases are defined here, not left to the platform:
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -36,6 +37,10 @@ class Op:
     doc: str
     domain: str = "all reals"  # where the op is defined; compact-kernel rules read this
     smooth: bool = True  # False for ops the smoother must pass through unchanged (hmax, hmin)
+    # d(i, args, out) -> the partial derivative in argument i, built from `F` values (see
+    # lang/frag.py) or a float; 0.0 where it is zero almost everywhere.
+    d: Callable | None = None
+    internal: bool = False  # only used inside smoothed programs; not a language builtin
 
     @property
     def arity(self) -> int:
@@ -69,55 +74,120 @@ def _mod(x, y):
     return x - y * np.floor(x / y)
 
 
+def _erfc(x):
+    return np.frompyfunc(math.erfc, 1, 1)(x).astype(np.float64)
+
+
+LN2 = math.log(2.0)
+_TWO_OVER_SQRT_PI = 2.0 / math.sqrt(math.pi)
+
+
+def _first(i, yes, no=0.0):
+    return yes if i == 0 else no
+
+
+def _sel(c, a, b):
+    """select(c, a, b) on F values (the derivative of a piecewise op picks a piece)."""
+    return c.ap("select", a, b)
+
+
 _ROWS: list[Op] = [
     Op("const", (), "T", None, "a literal or folded constant (attr: value)"),
     Op("input", (), "T", None, "one lane of an entry-function parameter (attrs: name, lane)"),
-    Op("neg", ("f",), "f", np.negative, "-x"),
-    Op("add", ("f", "f"), "f", np.add, "x + y"),
-    Op("sub", ("f", "f"), "f", np.subtract, "x - y"),
-    Op("mul", ("f", "f"), "f", np.multiply, "x * y"),
-    Op("div", ("f", "f"), "f", np.divide, "x / y", "y != 0"),
-    Op("sin", ("f",), "f", np.sin, "sine"),
-    Op("cos", ("f",), "f", np.cos, "cosine"),
-    Op("tan", ("f",), "f", np.tan, "tangent", "x != pi/2 + k*pi"),
-    Op("asin", ("f",), "f", np.arcsin, "arc sine", "-1 <= x <= 1"),
-    Op("acos", ("f",), "f", np.arccos, "arc cosine", "-1 <= x <= 1"),
-    Op("atan", ("f",), "f", np.arctan, "arc tangent"),
-    Op("atan2", ("f", "f"), "f", np.arctan2, "atan(y, x): angle of (x, y)", "(x, y) != (0, 0)"),
-    Op("exp", ("f",), "f", np.exp, "e^x"),
-    Op("exp2", ("f",), "f", np.exp2, "2^x"),
-    Op("log", ("f",), "f", np.log, "natural log", "x > 0"),
-    Op("log2", ("f",), "f", np.log2, "base-2 log", "x > 0"),
-    Op("sqrt", ("f",), "f", np.sqrt, "square root", "x >= 0"),
-    Op("inversesqrt", ("f",), "f", lambda x: 1.0 / np.sqrt(x), "1/sqrt(x)", "x > 0"),
-    Op("pow", ("f", "f"), "f", np.power, "x^y", "x > 0, or integer y"),
-    Op("abs", ("f",), "f", np.abs, "|x|"),
-    Op("sign", ("f",), "f", np.sign, "-1, 0 or 1"),
-    Op("floor", ("f",), "f", np.floor, "largest integer <= x"),
-    Op("ceil", ("f",), "f", np.ceil, "smallest integer >= x"),
-    Op("fract", ("f",), "f", lambda x: x - np.floor(x), "x - floor(x)"),
-    Op("mod", ("f", "f"), "f", _mod, "x - y*floor(x/y) (floored)", "y != 0"),
-    Op("min", ("f", "f"), "f", _min, "y < x ? y : x"),
-    Op("max", ("f", "f"), "f", _max, "x < y ? y : x"),
+    Op("neg", ("f",), "f", np.negative, "-x", d=lambda i, a, o: -1.0),
+    Op("add", ("f", "f"), "f", np.add, "x + y", d=lambda i, a, o: 1.0),
+    Op("sub", ("f", "f"), "f", np.subtract, "x - y", d=lambda i, a, o: 1.0 if i == 0 else -1.0),
+    Op("mul", ("f", "f"), "f", np.multiply, "x * y", d=lambda i, a, o: a[1 - i]),
+    Op("div", ("f", "f"), "f", np.divide, "x / y", "y != 0",
+       d=lambda i, a, o: 1.0 / a[1] if i == 0 else -o / a[1]),
+    Op("sin", ("f",), "f", np.sin, "sine", d=lambda i, a, o: a[0].ap("cos")),
+    Op("cos", ("f",), "f", np.cos, "cosine", d=lambda i, a, o: -a[0].ap("sin")),
+    Op("tan", ("f",), "f", np.tan, "tangent", "x != pi/2 + k*pi", d=lambda i, a, o: 1.0 + o * o),
+    Op("asin", ("f",), "f", np.arcsin, "arc sine", "-1 <= x <= 1",
+       d=lambda i, a, o: ((1.0 - a[0]) * (1.0 + a[0])).ap("inversesqrt")),
+    Op("acos", ("f",), "f", np.arccos, "arc cosine", "-1 <= x <= 1",
+       d=lambda i, a, o: -((1.0 - a[0]) * (1.0 + a[0])).ap("inversesqrt")),
+    Op("atan", ("f",), "f", np.arctan, "arc tangent", d=lambda i, a, o: 1.0 / (1.0 + a[0] * a[0])),
+    Op("atan2", ("f", "f"), "f", np.arctan2, "atan(y, x): angle of (x, y)", "(x, y) != (0, 0)",
+       d=lambda i, a, o: (a[1] if i == 0 else -a[0]) / (a[0] * a[0] + a[1] * a[1])),
+    Op("exp", ("f",), "f", np.exp, "e^x", d=lambda i, a, o: o),
+    Op("exp2", ("f",), "f", np.exp2, "2^x", d=lambda i, a, o: o * LN2),
+    Op("log", ("f",), "f", np.log, "natural log", "x > 0", d=lambda i, a, o: 1.0 / a[0]),
+    Op("log2", ("f",), "f", np.log2, "base-2 log", "x > 0", d=lambda i, a, o: 1.0 / (a[0] * LN2)),
+    Op("sqrt", ("f",), "f", np.sqrt, "square root", "x >= 0", d=lambda i, a, o: 0.5 / o),
+    Op("inversesqrt", ("f",), "f", lambda x: 1.0 / np.sqrt(x), "1/sqrt(x)", "x > 0",
+       d=lambda i, a, o: -0.5 * o / a[0]),
+    Op("pow", ("f", "f"), "f", np.power, "x^y", "x > 0, or integer y",
+       d=lambda i, a, o: (a[1] * a[0].ap("pow", a[1] - 1.0)) if i == 0 else o * a[0].ap("log")),
+    Op("abs", ("f",), "f", np.abs, "|x|", d=lambda i, a, o: a[0].ap("sign")),
+    Op("sign", ("f",), "f", np.sign, "-1, 0 or 1", d=lambda i, a, o: 0.0),
+    Op("floor", ("f",), "f", np.floor, "largest integer <= x", d=lambda i, a, o: 0.0),
+    Op("ceil", ("f",), "f", np.ceil, "smallest integer >= x", d=lambda i, a, o: 0.0),
+    Op("fract", ("f",), "f", lambda x: x - np.floor(x), "x - floor(x)", d=lambda i, a, o: 1.0),
+    Op("mod", ("f", "f"), "f", _mod, "x - y*floor(x/y) (floored)", "y != 0",
+       d=lambda i, a, o: 1.0 if i == 0 else -(a[0] / a[1]).ap("floor")),
+    Op("min", ("f", "f"), "f", _min, "y < x ? y : x",
+       d=lambda i, a, o: _sel(a[1] < a[0], 0.0 if i == 0 else 1.0, 1.0 if i == 0 else 0.0)),
+    Op("max", ("f", "f"), "f", _max, "x < y ? y : x",
+       d=lambda i, a, o: _sel(a[0] < a[1], 0.0 if i == 0 else 1.0, 1.0 if i == 0 else 0.0)),
     Op("hmin", ("f", "f"), "f", _min, "hard min: like min, never blended when smoothing",
-       smooth=False),
+       smooth=False,
+       d=lambda i, a, o: _sel(a[1] < a[0], 0.0 if i == 0 else 1.0, 1.0 if i == 0 else 0.0)),
     Op("hmax", ("f", "f"), "f", _max, "hard max: like max, never blended when smoothing",
-       smooth=False),
-    Op("clamp", ("f", "f", "f"), "f", lambda x, lo, hi: _min(_max(x, lo), hi), "min(max(x, lo), hi)"),
-    Op("step", ("f", "f"), "f", _step, "step(edge, x) = x < edge ? 0 : 1"),
-    Op("smoothstep", ("f", "f", "f"), "f", _smoothstep, "Hermite step between e0 and e1"),
-    Op("lt", ("f", "f"), "b", lambda x, y: _b(x < y), "x < y"),
-    Op("le", ("f", "f"), "b", lambda x, y: _b(x <= y), "x <= y"),
-    Op("gt", ("f", "f"), "b", lambda x, y: _b(x > y), "x > y"),
-    Op("ge", ("f", "f"), "b", lambda x, y: _b(x >= y), "x >= y"),
-    Op("eq", ("T", "T"), "b", lambda x, y: _b(x == y), "x == y"),
-    Op("ne", ("T", "T"), "b", lambda x, y: _b(x != y), "x != y"),
-    Op("and", ("b", "b"), "b", lambda x, y: _b((x != 0) & (y != 0)), "x && y"),
-    Op("or", ("b", "b"), "b", lambda x, y: _b((x != 0) | (y != 0)), "x || y"),
-    Op("not", ("b",), "b", lambda x: _b(x == 0), "!x"),
+       smooth=False,
+       d=lambda i, a, o: _sel(a[0] < a[1], 0.0 if i == 0 else 1.0, 1.0 if i == 0 else 0.0)),
+    Op("clamp", ("f", "f", "f"), "f", lambda x, lo, hi: _min(_max(x, lo), hi),
+       "min(max(x, lo), hi)", d=lambda i, a, o: _clamp_d(i, a)),
+    Op("step", ("f", "f"), "f", _step, "step(edge, x) = x < edge ? 0 : 1", d=lambda i, a, o: 0.0),
+    Op("smoothstep", ("f", "f", "f"), "f", _smoothstep, "Hermite step between e0 and e1",
+       d=lambda i, a, o: _smoothstep_d(i, a)),
+    Op("lt", ("f", "f"), "b", lambda x, y: _b(x < y), "x < y", d=lambda i, a, o: 0.0),
+    Op("le", ("f", "f"), "b", lambda x, y: _b(x <= y), "x <= y", d=lambda i, a, o: 0.0),
+    Op("gt", ("f", "f"), "b", lambda x, y: _b(x > y), "x > y", d=lambda i, a, o: 0.0),
+    Op("ge", ("f", "f"), "b", lambda x, y: _b(x >= y), "x >= y", d=lambda i, a, o: 0.0),
+    Op("eq", ("T", "T"), "b", lambda x, y: _b(x == y), "x == y", d=lambda i, a, o: 0.0),
+    Op("ne", ("T", "T"), "b", lambda x, y: _b(x != y), "x != y", d=lambda i, a, o: 0.0),
+    Op("and", ("b", "b"), "b", lambda x, y: _b((x != 0) & (y != 0)), "x && y",
+       d=lambda i, a, o: 0.0),
+    Op("or", ("b", "b"), "b", lambda x, y: _b((x != 0) | (y != 0)), "x || y",
+       d=lambda i, a, o: 0.0),
+    Op("not", ("b",), "b", lambda x: _b(x == 0), "!x", d=lambda i, a, o: 0.0),
     Op("select", ("b", "T", "T"), "T", lambda c, a, b: np.where(c != 0, a, b),
-       "select(c, a, b) = c ? a : b"),
+       "select(c, a, b) = c ? a : b",
+       d=lambda i, a, o: 0.0 if i == 0 else _sel(a[0], 1.0 if i == 1 else 0.0,
+                                                 0.0 if i == 1 else 1.0)),
+    # Internal ops: rules build smoothed programs out of these; no language builtin is one.
+    Op("erfc", ("f",), "f", _erfc, "complementary error function", internal=True,
+       d=lambda i, a, o: -_TWO_OVER_SQRT_PI * (-(a[0] * a[0])).ap("exp")),
+    Op("expm1", ("f",), "f", np.expm1, "e^x - 1, accurate near 0", internal=True,
+       d=lambda i, a, o: a[0].ap("exp")),
+    Op("log1p", ("f",), "f", np.log1p, "log(1 + x), accurate near 0", "x > -1", internal=True,
+       d=lambda i, a, o: 1.0 / (1.0 + a[0])),
+    Op("atanh", ("f",), "f", np.arctanh, "inverse hyperbolic tangent", "-1 < x < 1",
+       internal=True, d=lambda i, a, o: 1.0 / ((1.0 - a[0]) * (1.0 + a[0]))),
 ]
+
+
+def _clamp_d(i, a):
+    x, lo, hi = a
+    m = _sel(x < lo, lo, x)  # max(x, lo)
+    inner = _sel(hi < m, 0.0, 1.0)  # d min(m, hi) / dm
+    if i == 0:
+        return _sel(x < lo, 0.0, inner)
+    if i == 1:
+        return _sel(x < lo, inner, 0.0)
+    return _sel(hi < m, 1.0, 0.0)
+
+
+def _smoothstep_d(i, a):
+    e0, e1, x = a
+    width = e1 - e0
+    t = ((x - e0) / width).ap("clamp", 0.0, 1.0)
+    slope = 6.0 * t * (1.0 - t) / width  # d/dx; zero outside [e0, e1]
+    if i == 2:
+        return slope
+    return slope * ((x - e1) / width if i == 0 else (e0 - x) / width)
+
 
 OPS: dict[str, Op] = {op.name: op for op in _ROWS}
 

@@ -18,4 +18,7 @@ def prune(dag: Dag) -> Dag:
             live.update(dag.nodes[nid].args)
     nodes = {nid: n for nid, n in dag.nodes.items() if nid in live}
     spans = {nid: s for nid, s in dag.spans.items() if nid in live}
-    return Dag(nodes, dag.inputs, dag.outputs, dag.out_type, spans, dag.entry, dag.sources)
+    keys = {n.attrs[0] for n in nodes.values() if n.op == "mc"}
+    regions = {k: r for k, r in dag.regions.items() if k in keys}
+    return Dag(nodes, dag.inputs, dag.outputs, dag.out_type, spans, dag.entry, dag.sources,
+               regions)

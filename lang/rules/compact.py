@@ -1,0 +1,307 @@
+"""Compact-kernel rules: `box` (half-width h = sqrt(3) sigma) and `tent` (w = sqrt(6) sigma),
+both matching the Gaussian's variance, narrowed to lambda * r (lambda = 1/2) where r is the
+distance from the mean to the op's nearest undefined point, so the kernel never leaves the
+domain (SMOOTHING.md §2). At r = 0 (mean on or past the edge) the plain value is returned.
+
+- powers (sqrt, inversesqrt, pow with a constant exponent, 1/x) and log: the scale-free
+  series of lang/rules/series.py: cancellation-free E and Var;
+- tan, asin, acos, atan: Gauss-Legendre quadrature over the kernel (12 nodes for the box,
+  8 per half for the tent), centred Var; exact to ~1e-13 since the nearest singularity is at
+  least two half-widths away;
+- fract, floor, ceil, mod: antiderivatives in reduced coordinates (SMOOTHING.md §2.1);
+- `truncated` (fract, mod): the paper's truncated tent near a jump (SMOOTHING.md §3).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..frag import F, fmax, fmin, where
+from .registry import rule
+from .series import horner_t2, log_series, power_series
+from .stat import NodeCtx, Stat
+
+LAMBDA = 0.5
+SQRT3, SQRT6 = math.sqrt(3.0), math.sqrt(6.0)
+LN2 = math.log(2.0)
+
+
+def half_width(kernel: str, s: Stat, r: F | None) -> F:
+    base = (SQRT3 if kernel == "box" else SQRT6) * s.sigma
+    return base if r is None else fmin(base, LAMBDA * r)
+
+
+# ---- powers and log: the scale-free series ---------------------------------------------------
+def box_power(ctx: NodeCtx, s: Stat, p: float, kernel: str) -> Stat:
+    """x^p: E = mu^p sum e_k t^2k, Var = mu^2p sum v_k t^2k with t = h/mu (SMOOTHING.md §2.2)."""
+    mu = s.mean
+    integer = p == int(p)
+    if integer and p >= 0:
+        r = None  # defined everywhere
+    elif integer:
+        r = mu.ap("abs")
+    else:
+        r = fmax(mu, 0.0)
+    h = half_width(kernel, s, r)
+    ok = h > 0.0 if r is not None else mu.lift(1.0) > 0.0
+    if integer and p >= 0:  # a polynomial: expand around mu (which may be 0)
+        return _poly_power(s, int(p), h, kernel)
+    t = h / where(mu.ap("ne", 0.0), mu, 1.0)
+    t2 = t * t
+    e_c, v_c = power_series(float(p), kernel)
+    scale = mu.ap("pow", float(p))
+    mean = scale * horner_t2(t2, list(e_c), 0)
+    var = scale * scale * horner_t2(t2, list(v_c), 1)
+    plain = mu.ap("pow", float(p))
+    return Stat(where(ok, mean, plain), where(ok, var, 0.0))
+
+
+def _poly_power(s: Stat, n: int, h: F, kernel: str) -> Stat:
+    """x^n, n >= 0, under a kernel: E = sum_k C(n, 2k) mu^(n-2k) h^2k M_2k; Var centred via
+    E[(x^n)^2] - E^2 would cancel, so expand (mu + hU)^n - E and square in U."""
+    from .series import kernel_moment
+
+    mu = s.mean
+    coeffs = [math.comb(n, k) * mu.ap("pow", float(n - k)) * (h.ap("pow", float(k)))
+              for k in range(n + 1)]  # in powers of U
+    mean = coeffs[0]
+    for k in range(2, n + 1, 2):
+        mean = mean + coeffs[k] * kernel_moment(kernel, k)
+    centred = [coeffs[0] - mean] + coeffs[1:]
+    var = mu.lift(0.0)
+    for i, a in enumerate(centred):
+        for j, b in enumerate(centred):
+            m = kernel_moment(kernel, i + j)
+            if m:
+                var = var + a * b * m
+    return Stat(mean, fmax(var, 0.0))
+
+
+def box_log(ctx: NodeCtx, s: Stat, kernel: str, natural: bool = True) -> Stat:
+    """log x: E = log mu + sum e_k t^2k, Var = sum v_k t^2k (scale-free), t = h/mu <= 1/2."""
+    mu = s.mean
+    h = half_width(kernel, s, fmax(mu, 0.0))
+    ok = h > 0.0
+    t = h / where(mu > 0.0, mu, 1.0)
+    t2 = t * t
+    e_c, v_c = log_series(kernel)
+    k = 1.0 if natural else 1.0 / LN2
+    mean = k * (mu.ap("log") + horner_t2(t2, list(e_c), 0))
+    var = (k * k) * horner_t2(t2, list(v_c), 1)
+    plain = mu.ap("log") * k
+    return Stat(where(ok, mean, plain), where(ok, var, 0.0))
+
+
+_POWERS = {"sqrt": 0.5, "inversesqrt": -0.5}
+
+
+def _make(kernel: str):
+    @rule(kernel, "sqrt", "inversesqrt")
+    def powers(ctx: NodeCtx) -> Stat:
+        """sqrt = x^(1/2), inversesqrt = x^(-1/2) by the power series; r = max(mu, 0)."""
+        return box_power(ctx, ctx.args[0], _POWERS[ctx.node.op], kernel)
+
+    @rule(kernel, "log", "log2")
+    def logs(ctx: NodeCtx) -> Stat:
+        """log by the scale-free series; log2 = log / ln 2; r = max(mu, 0)."""
+        return box_log(ctx, ctx.args[0], kernel, ctx.node.op == "log")
+
+    @rule(kernel, "pow")
+    def pow_(ctx: NodeCtx) -> Stat:
+        """x^p for a constant p by the power series; otherwise exp(y log x) with a smoothed log
+        (see the gaussian pow rule)."""
+        p = ctx.arg_const(1)
+        if p is not None:
+            return box_power(ctx, ctx.args[0], p, kernel)
+        from .gaussian_piecewise import pow_rule
+
+        return pow_rule(ctx)
+
+    @rule(kernel, "tan", "asin", "acos", "atan")
+    def quadrature(ctx: NodeCtx) -> Stat:
+        """Gauss-Legendre over the (narrowed) kernel; r: distance to the nearest pole of tan,
+        1 - |mu| for asin/acos, none for atan."""
+        return kernel_quadrature(ctx, kernel)
+
+    @rule(kernel, "fract", "floor", "ceil")
+    def periodic(ctx: NodeCtx) -> Stat:
+        """fract/floor by antiderivatives of the reduced argument (SMOOTHING.md §2.1)."""
+        s = ctx.args[0]
+        return periodic_kernel(ctx.node.op, s.mean, s.sigma, kernel)
+
+    @rule(kernel, "mod")
+    def mod_(ctx: NodeCtx) -> Stat:
+        """mod(x, c) = c fract(x/c); a random divisor is frozen at its mean."""
+        x, c = ctx.args
+        safe = where(c.mean.ap("ne", 0.0), c.mean, 1.0)
+        st = periodic_kernel("fract", x.mean / safe, x.sigma / safe.ap("abs"), kernel)
+        nonzero = c.mean.ap("ne", 0.0)
+        return Stat(where(nonzero, safe * st.mean, x.mean.ap("mod", c.mean)),
+                    where(nonzero, safe * safe * st.var, 0.0))
+
+    return powers, logs, pow_, quadrature, periodic, mod_
+
+
+def _distance_to_edge(op: str, mu: F) -> F | None:
+    if op == "tan":
+        u = (mu - 0.5 * math.pi).ap("mod", math.pi)
+        return fmin(u, math.pi - u)
+    if op in ("asin", "acos"):
+        return fmax(1.0 - mu.ap("abs"), 0.0)
+    return None
+
+
+def _legendre(n: int, lo: float, hi: float):
+    x, w = np.polynomial.legendre.leggauss(n)
+    return (lo + hi) / 2 + (hi - lo) / 2 * x, w * (hi - lo) / 2
+
+
+def kernel_quadrature(ctx: NodeCtx, kernel: str) -> Stat:
+    s, op = ctx.args[0], ctx.node.op
+    r = _distance_to_edge(op, s.mean)
+    h = half_width(kernel, s, r)
+    if kernel == "box":
+        us, ws = _legendre(12, -1.0, 1.0)
+        ws = ws / 2.0
+    else:
+        left, wl = _legendre(8, -1.0, 0.0)
+        right, wr = _legendre(8, 0.0, 1.0)
+        us = np.concatenate([left, right])
+        ws = np.concatenate([wl, wr]) * (1.0 - np.abs(np.concatenate([left, right])))
+    vals = [(s.mean + h * float(u)).ap(op) for u in us]
+    mean = vals[0] * float(ws[0])
+    for v, w in zip(vals[1:], ws[1:]):
+        mean = mean + v * float(w)
+    var = (vals[0] - mean) * (vals[0] - mean) * float(ws[0])
+    for v, w in zip(vals[1:], ws[1:]):
+        var = var + (v - mean) * (v - mean) * float(w)
+    if r is None:
+        return Stat(mean, var)
+    ok = h > 0.0
+    return Stat(where(ok, mean, s.mean.ap(op)), where(ok, var, 0.0))
+
+
+# ---- fract and floor by antiderivatives ---------------------------------------------------------
+def _nf(x: F) -> tuple[F, F]:
+    n = x.ap("floor")
+    return n, x - n
+
+
+def _fract_f1(x):  # int fract
+    n, f = _nf(x)
+    return 0.5 * (n + f * f)
+
+
+def _fract_g1(x):  # int fract^2
+    n, f = _nf(x)
+    return (n + f * f * f) * (1.0 / 3.0)
+
+
+def _fract_f2(x):  # double integral of fract
+    n, f = _nf(x)
+    return n * (n - 1.0) * 0.25 + n * f * 0.5 + n * (1.0 / 6.0) + f * f * f * (1.0 / 6.0)
+
+
+def _fract2_f2(x):  # double integral of fract^2
+    n, f = _nf(x)
+    return (n * (n - 1.0) * (1.0 / 6.0) + n * f * (1.0 / 3.0) + n * (1.0 / 12.0)
+            + f * f * f * f * (1.0 / 12.0))
+
+
+def _floor_f1(x):
+    n, f = _nf(x)
+    return n * (n - 1.0) * 0.5 + n * f
+
+
+def _floor_g1(x):
+    n, f = _nf(x)
+    big_s = (n - 1.0) * n * (2.0 * n - 1.0) * (1.0 / 6.0)
+    return big_s + n * n * f
+
+
+def _floor_f2(x):
+    return x * x * x * (1.0 / 6.0) - _fract_f2(x)
+
+
+def _floor2_f2(x):
+    n, f = _nf(x)
+    big_s = (n - 1.0) * n * (2.0 * n - 1.0) * (1.0 / 6.0)
+    return (n * (n - 1.0) * (n - 1.0) * (n - 2.0) * (1.0 / 12.0) + 0.5 * big_s + big_s * f
+            + 0.5 * n * n * f * f)
+
+
+def tent_moments_between(l: F, r: F, f2, f2sq) -> tuple[F, F]:
+    """Tent moments over [l, r] from double antiderivatives: centre (l+r)/2, half-width (r-l)/2."""
+    c, w = 0.5 * (l + r), 0.5 * (r - l)
+    w2 = w * w
+    e = (f2(r) - 2.0 * f2(c) + f2(l)) / w2
+    e2 = (f2sq(r) - 2.0 * f2sq(c) + f2sq(l)) / w2
+    return e, fmax(e2 - e * e, 0.0)
+
+
+def periodic_kernel(op: str, mu: F, sigma: F, kernel: str) -> Stat:
+    n0 = mu.ap("floor")
+    m = mu - n0  # reduced: the antiderivatives grow like |x|^3
+    s = Stat(m, sigma * sigma)
+    h = half_width(kernel, s, None)
+    is_floor = op in ("floor", "ceil")
+    if kernel == "box":
+        f1, g1 = (_floor_f1, _floor_g1) if is_floor else (_fract_f1, _fract_g1)
+        e = (f1(m + h) - f1(m - h)) / (2.0 * h)
+        e2 = (g1(m + h) - g1(m - h)) / (2.0 * h)
+        var = fmax(e2 - e * e, 0.0)
+    else:
+        f2, f2sq = (_floor_f2, _floor2_f2) if is_floor else (_fract_f2, _fract2_f2)
+        e, var = tent_moments_between(m - h, m + h, f2, f2sq)
+    if is_floor:
+        e = e + n0 + (1.0 if op == "ceil" else 0.0)
+    return Stat(e, var)
+
+
+for _kernel in ("box", "tent"):
+    _make(_kernel)
+
+
+# ---- the paper's truncated tent for fract ------------------------------------------------------
+T1, T2 = 0.25, 0.5
+
+
+def truncated_fract(mu: F, sigma: F) -> Stat:
+    """YB18's de-biasing heuristic (SMOOTHING.md §3): near a jump, keep one side of the tent."""
+    m = mu - mu.ap("floor")
+    w = SQRT6 * sigma
+    width = 2.0 * w
+    a, b = m - w, m + w
+    fa, fb = a.ap("floor"), b.ap("floor")
+    plain = tent_moments_between(a, b, _fract_f2, _fract2_f2)
+    p = (fb - a) / width
+    alpha = fmax(fmin((width - T1) / (T2 - T1), 1.0), 0.0)
+    left_r = alpha * b + (1.0 - alpha) * fb
+    right_l = alpha * a + (1.0 - alpha) * fb
+    keep_left = p >= 0.5
+    lo = where(keep_left, a, right_l)
+    hi = where(keep_left, left_r, b)
+    cut = tent_moments_between(lo, hi, _fract_f2, _fract2_f2)
+    use_plain = (width >= T2).ap("or", fa.ap("eq", fb))
+    return Stat(where(use_plain, plain[0], cut[0]), where(use_plain, plain[1], cut[1]))
+
+
+@rule("truncated", "fract")
+def truncated_fract_rule(ctx: NodeCtx) -> Stat:
+    """The paper's truncated tent: W = 2 sqrt(6) sigma; W >= 1/2 or no jump inside: the
+    plain tent; else keep the side with more mass, blending toward the full tent for
+    1/4 <= W < 1/2. A heuristic with a built-in discontinuity in mu (it keeps a hard edge)."""
+    s = ctx.args[0]
+    return truncated_fract(s.mean, s.sigma)
+
+
+@rule("truncated", "mod")
+def truncated_mod_rule(ctx: NodeCtx) -> Stat:
+    """mod(x, c) = c fract(x/c) through the truncated tent; a random c is frozen at its mean."""
+    x, c = ctx.args
+    safe = where(c.mean.ap("ne", 0.0), c.mean, 1.0)
+    st = truncated_fract(x.mean / safe, x.sigma / safe.ap("abs"))
+    nonzero = c.mean.ap("ne", 0.0)
+    return Stat(where(nonzero, safe * st.mean, x.mean.ap("mod", c.mean)),
+                where(nonzero, safe * safe * st.var, 0.0))

@@ -1,0 +1,222 @@
+"""Adaptive-Gaussian rules for arithmetic, comparisons, logic, select and min/max.
+
+Inputs are modelled as jointly Gaussian with Cov from the `rho` option (zero, affine,
+sampled; the same node on both sides is exactly rho = 1). Formulas: SMOOTHING.md §4.
+"""
+from __future__ import annotations
+
+import math
+
+from ..frag import F, Phi, fmax, phi, sqrt, where
+from .registry import RHO, rule
+from .stat import NodeCtx, Stat
+
+RHO_PARAM = {"rho": RHO}
+
+
+def _moments_square(s: Stat) -> Stat:
+    """X*X for one Gaussian X: E = mu^2 + v, Var = 4 mu^2 v + 2 v^2 (Hermite form)."""
+    m, v = s.mean, s.v
+    return Stat(m * m + v, 4.0 * m * m * v + 2.0 * v * v)
+
+
+def product(a: Stat, c: Stat, cov) -> Stat:
+    """A*B of a bivariate Gaussian: E = mu_a mu_b + c,
+    Var = mu_a^2 v_b + mu_b^2 v_a + 2 mu_a mu_b c + v_a v_b + c^2."""
+    ma, mb = a.mean, c.mean
+    mean = ma * mb if _is_zero(cov) else ma * mb + cov
+    terms = []
+    if c.random:
+        terms.append(ma * ma * c.var)
+    if a.random:
+        terms.append(mb * mb * a.var)
+    if a.random and c.random:
+        terms.append(a.var * c.var)
+    if not _is_zero(cov):
+        terms += [2.0 * ma * mb * cov, cov * cov]
+    var = terms[0]
+    for t in terms[1:]:
+        var = var + t
+    return Stat(mean, var)
+
+
+def _is_zero(x) -> bool:
+    return isinstance(x, float) and x == 0.0
+
+
+@rule("gaussian", "neg", guarded=False)
+def neg(ctx: NodeCtx) -> Stat:
+    """-X: (-mu, v). Exact."""
+    s = ctx.args[0]
+    return Stat(-s.mean, s.var)
+
+
+@rule("gaussian", "add", "sub", params=RHO_PARAM, guarded=False)
+def add_sub(ctx: NodeCtx) -> Stat:
+    """A +- B: (mu_a +- mu_b, v_a + v_b +- 2c). Exact."""
+    a, c = ctx.args
+    sign = 1.0 if ctx.node.op == "add" else -1.0
+    mean = a.mean + c.mean if sign > 0 else a.mean - c.mean
+    cov = ctx.cov(0, 1)
+    if ctx.node.args[0] == ctx.node.args[1]:
+        return Stat(mean, 4.0 * a.var if sign > 0 else ctx.const(0.0))
+    var = a.v + c.v
+    if not _is_zero(cov):
+        var = var + 2.0 * sign * cov
+    return Stat(mean, fmax(var if isinstance(var, F) else ctx.const(var), 0.0))
+
+
+@rule("gaussian", "mul", params=RHO_PARAM, guarded=False)
+def mul(ctx: NodeCtx) -> Stat:
+    """A*B with Cov c (exact for a bivariate Gaussian); A*A uses the square's moments."""
+    a, c = ctx.args
+    if ctx.node.args[0] == ctx.node.args[1]:
+        return _moments_square(a)
+    return product(a, c, ctx.cov(0, 1))
+
+
+_RECIP_VAR_SERIES = None
+
+
+def _recip_var_coeffs(terms: int = 28) -> list[float]:
+    """Var of 1/(mu(1 + tU)), U uniform on [-1, 1], as mu^-2 * sum_k c_k t^(2k) (k >= 1)."""
+    from .series import scale_free_series
+
+    return scale_free_series([(-1.0) ** n for n in range(2 * terms + 1)], "box", terms)[1]
+
+
+def reciprocal_box(ctx: NodeCtx, s: Stat) -> Stat:
+    """1/B by the adaptive box (half-width h = min(sqrt(3) sigma, |mu|/2)):
+    E = atanh(h/mu)/h, Var from the cancellation-free series (SMOOTHING.md §2.2)."""
+    global _RECIP_VAR_SERIES
+    if _RECIP_VAR_SERIES is None:
+        _RECIP_VAR_SERIES = _recip_var_coeffs()
+    mu = s.mean
+    h = (math.sqrt(3.0) * s.sigma).ap("min", 0.5 * mu.ap("abs"))
+    t = h / mu
+    ok = h > 0.0
+    safe_t = where(ok, t, 0.5)
+    mean = where(ok, safe_t.ap("atanh") / where(ok, h, 1.0), 1.0 / mu)
+    t2 = safe_t * safe_t
+    acc = ctx.const(0.0)
+    for coeff in reversed(_RECIP_VAR_SERIES):
+        acc = (acc + coeff) * t2
+    var = where(ok, acc / (mu * mu), 0.0)
+    return Stat(mean, var)
+
+
+@rule("gaussian", "div", params=RHO_PARAM)
+@rule("box", "div", params=RHO_PARAM)
+def div(ctx: NodeCtx) -> Stat:
+    """A/B: a deterministic B scales (mu_a/b, v_a/b^2), exactly; otherwise A * R with R = 1/B
+    by the adaptive box and rho(A, R) = -rho(A, B) (SMOOTHING.md §4, division)."""
+    a, c = ctx.args
+    if not c.random:
+        return Stat(a.mean / c.mean, a.v / (c.mean * c.mean))
+    r = reciprocal_box(ctx, c)
+    if not a.random:
+        return Stat(a.mean * r.mean, a.mean * a.mean * r.var)
+    cov_ab = ctx.cov(0, 1)
+    cov_ar = 0.0 if _is_zero(cov_ab) else -cov_ab * sqrt(r.var) / c.sigma
+    return product(a, r, cov_ar)
+
+
+def _theta(ctx: NodeCtx) -> F:
+    """sd of B - A: sqrt(v_a + v_b - 2c)."""
+    a, c = ctx.args[0], ctx.args[1]
+    var = a.v + c.v
+    cov = ctx.cov(0, 1)
+    if not _is_zero(cov):
+        var = var - 2.0 * cov
+    var = var if isinstance(var, F) else ctx.const(var)
+    return sqrt(fmax(var, 0.0))
+
+
+def bernoulli(p: F) -> Stat:
+    """A 0/1 value with P(1) = p: E = p, Var = p(1 - p)."""
+    return Stat(p, p * (1.0 - p))
+
+
+@rule("gaussian", "lt", "le", "gt", "ge", params=RHO_PARAM)
+def compare(ctx: NodeCtx) -> Stat:
+    """P(A < B) = Phi((mu_b - mu_a)/theta), theta = sd(B - A); Var = P(1 - P), written
+    Phi(d) Phi(-d) so neither tail loses precision. theta = 0 is the plain comparison."""
+    a, c = ctx.args
+    theta = _theta(ctx)
+    diff = c.mean - a.mean if ctx.node.op in ("lt", "le") else a.mean - c.mean
+    plain = a.mean.ap(ctx.node.op, c.mean)
+    d = diff / where(theta > 0.0, theta, 1.0)
+    p = where(theta > 0.0, Phi(d), where(plain, 1.0, 0.0))
+    q = where(theta > 0.0, Phi(-d), where(plain, 0.0, 1.0))
+    return Stat(p, p * q)
+
+
+@rule("gaussian", "and", "or", "not")
+def logic(ctx: NodeCtx) -> Stat:
+    """Independent events: and = pq, or = 1 - (1-p)(1-q), not = 1 - p; x op x = x.
+    Var = E(1 - E) (a Bernoulli value)."""
+    p = [s.mean for s in ctx.args]
+    op = ctx.node.op
+    if op == "not":
+        return bernoulli(1.0 - p[0])
+    if ctx.node.args[0] == ctx.node.args[1]:
+        return bernoulli(p[0])
+    if op == "and":
+        return bernoulli(p[0] * p[1])
+    return bernoulli(1.0 - (1.0 - p[0]) * (1.0 - p[1]))
+
+
+@rule("gaussian", "select", guarded=False)
+def select(ctx: NodeCtx) -> Stat:
+    """Mixture with p = E[c], c independent of a and b (SMOOTHING.md §4):
+    E = p mu_a + (1-p) mu_b, Var = p v_a + (1-p) v_b + p(1-p)(mu_a - mu_b)^2.
+    p in {0, 1} takes one side for real, so an inf or NaN on the other cannot leak."""
+    c, a, b = ctx.args
+    p = c.mean
+    mean = b.mean + p * (a.mean - b.mean)
+    gap = a.mean - b.mean
+    var = p * a.v + (1.0 - p) * b.v + p * (1.0 - p) * gap * gap
+    one, zero = p >= 1.0, p <= 0.0
+    av = a.var if a.random else ctx.const(0.0)
+    bv = b.var if b.random else ctx.const(0.0)
+    return Stat(where(one, a.mean, where(zero, b.mean, mean)),
+                where(one, av, where(zero, bv, var)))
+
+
+def clark_max(ctx: NodeCtx, a: Stat, c: Stat, theta: F) -> Stat:
+    """E and Var of max(A, B) for a bivariate Gaussian (Clark 1961), computed about the
+    larger mean so that E2 - E^2 does not cancel far from the kink."""
+    a_larger = c.mean <= a.mean
+    shift = where(a_larger, a.mean, c.mean)
+    ma, mb = a.mean - shift, c.mean - shift
+    alpha = (a.mean - c.mean) / where(theta > 0.0, theta, 1.0)
+    pa, pb, dens = Phi(alpha), Phi(-alpha), phi(alpha)
+    e = ma * pa + mb * pb + theta * dens
+    e2 = (ma * ma + a.v) * pa + (mb * mb + c.v) * pb + (ma + mb) * theta * dens
+    larger_var = where(a_larger, a.v if a.random else ctx.const(0.0),
+                       c.v if c.random else ctx.const(0.0))
+    mean = where(theta > 0.0, e + shift, shift)
+    var = where(theta > 0.0, fmax(e2 - e * e, 0.0), larger_var)
+    return Stat(mean, var)
+
+
+@rule("gaussian", "max", "min", params=RHO_PARAM)
+def minmax(ctx: NodeCtx) -> Stat:
+    """Clark's exact first two moments of max of two correlated Gaussians; min(A, B) =
+    -max(-A, -B). A constant operand is the sigma_B = 0 case."""
+    a, c = ctx.args
+    theta = _theta(ctx)
+    if ctx.node.op == "max":
+        return clark_max(ctx, a, c, theta)
+    m = clark_max(ctx, Stat(-a.mean, a.var), Stat(-c.mean, c.var), theta)
+    return Stat(-m.mean, m.var)
+
+
+@rule("gaussian", "hmax", "hmin", guarded=False)
+def hard_minmax(ctx: NodeCtx) -> Stat:
+    """Never blended: the moments of the operand whose mean wins (hmax: larger mean)."""
+    a, c = ctx.args
+    first = (c.mean <= a.mean) if ctx.node.op == "hmax" else (a.mean <= c.mean)
+    av = a.var if a.random else ctx.const(0.0)
+    cv = c.var if c.random else ctx.const(0.0)
+    return Stat(where(first, a.mean, c.mean), where(first, av, cv))

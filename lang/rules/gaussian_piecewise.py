@@ -1,0 +1,165 @@
+"""Exact Gaussian rules for piecewise ops: clamp, smoothstep, fract, floor, ceil, mod and
+integer powers (SMOOTHING.md §1.2, 1.6-1.8).
+
+Breakpoints must not be random: deterministic ones may still vary per point (uniforms). A
+random bound of clamp goes through Clark's max/min instead; random smoothstep edges and a
+random mod divisor are frozen at their means (approximations, as YB18 does for mod).
+"""
+from __future__ import annotations
+
+import math
+
+from ..frag import F, Phi, cos, exp, fmax, phi, sin, where
+from .gaussian_arith import RHO_PARAM, clark_max
+from .pieces import piece_moments
+from .registry import rule
+from .stat import NodeCtx, Stat
+
+TWO_PI = 2.0 * math.pi
+FRACT_SWITCH = 0.25  # pieces below this sigma, Fourier above: each needs <= 7 terms
+PIECES = range(-3, 4)
+HARMONICS = range(1, 8)
+BIG = 2.0 ** 52  # every double this large is an integer
+
+
+def fract_moments(mu: F, sigma: F) -> tuple[F, F, F]:
+    """E and Var of fract(X), and D = sum_n p_X(n) (for floor), X ~ N(mu, sigma^2)."""
+    m = mu - mu.ap("floor")  # exact reduction, so sin(2 pi k m) keeps its digits
+    v = sigma * sigma
+    inv = 1.0 / sigma
+    d_p = 0.0
+    pieces = [(m.lift(float(n)), m.lift(float(n + 1)), [0.0, 1.0], float(n)) for n in PIECES]
+    e_pieces, var_pieces = piece_moments(m, sigma, pieces)
+    for n in PIECES:
+        d_p = d_p + phi((float(n) - m) * inv)
+    d_pieces = d_p * inv
+    e_f, e2_f, d_f = 0.5, 1.0 / 3.0, 1.0
+    for k in HARMONICS:
+        damp = exp(-2.0 * math.pi ** 2 * k * k * v)
+        s_k, c_k = sin(TWO_PI * k * m), cos(TWO_PI * k * m)
+        e_f = e_f - s_k * damp * (1.0 / (math.pi * k))
+        e2_f = e2_f + damp * (c_k * (1.0 / (math.pi * k) ** 2) - s_k * (1.0 / (math.pi * k)))
+        d_f = d_f + 2.0 * c_k * damp
+    var_f = fmax(e2_f - e_f * e_f, 0.0)
+    small = sigma < FRACT_SWITCH
+    huge = mu.ap("abs") >= BIG
+    mean = where(huge, 0.0, where(small, e_pieces, e_f))
+    var = where(huge, 0.0, where(small, var_pieces, var_f))
+    return mean, var, where(small, d_pieces, d_f)
+
+
+@rule("gaussian", "fract")
+def fract_rule(ctx: NodeCtx) -> Stat:
+    """Exact: 7 pieces of the §1.6 recipe for sigma < 0.25, 7 Fourier harmonics above."""
+    s = ctx.args[0]
+    mean, var, _ = fract_moments(s.mean, s.sigma)
+    return Stat(mean, var)
+
+
+@rule("gaussian", "floor", "ceil")
+def floor_rule(ctx: NodeCtx) -> Stat:
+    """floor = x - fract: E = mu - E_fract, Var = v (2D - 1) + Var_fract (Stein's lemma);
+    ceil = floor + 1 almost surely."""
+    s = ctx.args[0]
+    e_f, var_f, d = fract_moments(s.mean, s.sigma)
+    mean = s.mean - e_f + (1.0 if ctx.node.op == "ceil" else 0.0)
+    huge = s.mean.ap("abs") >= BIG
+    plain = s.mean.ap(ctx.node.op)
+    return Stat(where(huge, plain, mean), where(huge, s.var, fmax(s.var * (2.0 * d - 1.0) + var_f, 0.0)))
+
+
+@rule("gaussian", "mod", params=RHO_PARAM)
+def mod_rule(ctx: NodeCtx) -> Stat:
+    """mod(x, c) = c fract(x/c): E = c E_fract(mu/c, sigma/|c|), Var = c^2 Var_fract. A random
+    divisor is frozen at its mean (YB18's approximation; ignores its variance)."""
+    x, c = ctx.args
+    cm = c.mean
+    safe = where(cm.ap("ne", 0.0), cm, 1.0)
+    mean, var, _ = fract_moments(x.mean / safe, x.sigma / safe.ap("abs"))
+    plain = x.mean.ap("mod", cm)
+    nonzero = cm.ap("ne", 0.0)
+    return Stat(where(nonzero, safe * mean, plain), where(nonzero, safe * safe * var, 0.0))
+
+
+@rule("gaussian", "clamp", params=RHO_PARAM)
+def clamp_rule(ctx: NodeCtx) -> Stat:
+    """Deterministic bounds: exact three-piece moments (lo | x | hi), centred Var; lo > hi is hi.
+    Random bounds: Clark's max(x, lo) then min(., hi), treating the max and hi as independent."""
+    x, lo, hi = ctx.args
+    if lo.random or hi.random:
+        theta = _sd_diff(ctx, x, lo, ctx.cov(0, 1))
+        m = clark_max(ctx, x, lo, theta)
+        theta2 = _sd_diff(ctx, m, hi, 0.0)
+        neg = clark_max(ctx, Stat(-m.mean, m.var), Stat(-hi.mean, hi.var), theta2)
+        return Stat(-neg.mean, neg.var)
+    mean, var = piece_moments(x.mean, x.sigma, [
+        (None, lo.mean, [lo.mean], 0.0), (lo.mean, hi.mean, [0.0, 1.0], 0.0),
+        (hi.mean, None, [hi.mean], 0.0)])
+    ordered = lo.mean <= hi.mean
+    return Stat(where(ordered, mean, hi.mean), where(ordered, var, 0.0))
+
+
+def _sd_diff(ctx, a: Stat, b: Stat, cov) -> F:
+    var = a.v + b.v
+    if not (isinstance(cov, float) and cov == 0.0):
+        var = var - 2.0 * cov
+    var = var if isinstance(var, F) else ctx.const(var)
+    return fmax(var, 0.0).ap("sqrt")
+
+
+@rule("gaussian", "smoothstep")
+def smoothstep_rule(ctx: NodeCtx) -> Stat:
+    """T = (X - e0)/(e1 - e0) ~ N(m, s^2); pieces 0 | 3t^2 - 2t^3 on [0, 1] | 1 (exact for
+    deterministic edges); e0 == e1 is step(e0, x). Random edges are frozen at their means."""
+    e0, e1, x = (s.mean for s in ctx.args)
+    xs = ctx.args[2]
+    width = e1 - e0
+    degenerate = width.ap("eq", 0.0)
+    safe = where(degenerate, 1.0, width)
+    m = (x - e0) / safe
+    s = xs.sigma / safe.ap("abs")
+    mean, var = piece_moments(m, s, [(None, m.lift(0.0), [0.0], 0.0),
+                                     (m.lift(0.0), m.lift(1.0), [0.0, 0.0, 3.0, -2.0], 0.0),
+                                     (m.lift(1.0), None, [1.0], 0.0)])
+    d = (x - e0) / xs.sigma
+    p, q = Phi(d), Phi(-d)
+    return Stat(where(degenerate, p, mean), where(degenerate, p * q, var))
+
+
+MAX_EXACT_POWER = 64
+
+
+@rule("gaussian", "pow", params=RHO_PARAM)
+def pow_rule(ctx: NodeCtx) -> Stat:
+    """A constant integer exponent 0 <= n <= 64: exact Gaussian moments, with the stable
+    Hermite-chaos Var = sum_k v^k/k! (n!/(n-k)!)^2 E[X^(n-k)]^2 (SMOOTHING.md §1.2).
+    Otherwise pow(x, y) = exp(y log x), with log by the adaptive box (x <= 0 has no smoothing)
+    and exp's exact Gaussian moments: an approximation."""
+    x, y = ctx.args
+    p = ctx.arg_const(1)
+    if p is not None and p == int(p) and 0 <= p <= MAX_EXACT_POWER:
+        return _int_power(x, int(p))
+    from .compact import box_log
+
+    lg = box_log(ctx, x, "box", natural=True)
+    from .gaussian_arith import product
+
+    t = product(lg, y, 0.0)
+    tv = t.var if isinstance(t.var, F) else ctx.const(0.0)
+    return Stat(exp(t.mean + 0.5 * tv), exp(2.0 * t.mean + tv) * tv.ap("expm1"))
+
+
+def _int_power(x: Stat, n: int) -> Stat:
+    mu, v = x.mean, x.var
+    moments = [mu.lift(1.0), mu]
+    for j in range(2, n + 1):
+        moments.append(mu * moments[j - 1] + (j - 1) * v * moments[j - 2])
+    if n == 0:
+        return Stat(mu.lift(1.0), mu.lift(0.0))
+    var = mu.lift(0.0)
+    vk = mu.lift(1.0)
+    for k in range(1, n + 1):
+        vk = vk * v
+        coef = (math.factorial(n) / math.factorial(n - k)) ** 2 / math.factorial(k)
+        var = var + coef * vk * moments[n - k] * moments[n - k]
+    return Stat(moments[n], var)

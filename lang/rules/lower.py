@@ -1,0 +1,303 @@
+"""lower: (typed DAG, schedule, input sigmas) → smoothed DAG of primitive ops.
+
+Assumes: `dag` comes from the type checker; `sigmas` gives a standard deviation per lane of
+each random input (inputs not named, or with sigma 0, are uniforms). Guarantees: a pure
+function of its arguments (the program DAG is never mutated); the result computes each
+output lane's mean and, if asked, variance. Only what is needed is modelled: nodes that
+depend on no random input keep their plain op and carry no variance, variances and
+gradients exist only where a downstream rule reads them (everything else is pruned), and
+constants fold. Per-node choices that do not apply to their node are located errors; the
+schedule's default falls back (gaussian → box → exact) where it has no rule for an op.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+from ..dag import Dag, DagBuilder, Node, NodeId
+from ..diagnostics import CompileError, Diagnostic, Note
+from ..frag import F, fmax, sqrt, where
+from ..ops import OPS
+from . import registry
+from .mc import build_region, mc_groups
+from .schedule import RuleChoice, Schedule
+from .stat import NodeCtx, Stat
+
+TINY_VAR = 1e-300  # sigma < 1e-150 counts as zero
+FALLBACK = {"gaussian": ("gaussian", "box", "exact"), "dorn": ("dorn", "exact"),
+            "box": ("box", "gaussian", "exact"), "tent": ("tent", "box", "gaussian", "exact"),
+            "truncated": ("truncated", "tent", "box", "gaussian", "exact")}
+
+
+@dataclass(frozen=True)
+class LowerConfig:
+    want_variance: bool = True
+    # Representative input values {name: array (lanes, J)} for rho=sampled estimation.
+    sample_points: Mapping[str, np.ndarray] | None = None
+    samples_per_point: int = 512
+    seed: int = 0
+
+
+@dataclass
+class Smoothed:
+    dag: Dag  # outputs: the mean lanes, then (if asked) the variance lanes
+    means: tuple[NodeId, ...]
+    variances: tuple[NodeId, ...] | None
+    sigmas: dict[str, tuple[float, ...]]
+    unpruned_nodes: int = 0
+    rules_used: dict[str, int] = field(default_factory=dict)
+
+
+def _choice_error(dag: Dag, nid: NodeId, message: str, *notes: Note) -> Diagnostic:
+    return Diagnostic(message, dag.spans.get(nid), tuple(notes))
+
+
+class Lowerer:
+    def __init__(self, dag: Dag, schedule: Schedule, sigmas: Mapping[str, object],
+                 config: LowerConfig):
+        self.dag, self.schedule, self.config = dag, schedule, config
+        self.b = DagBuilder()
+        self.errors: list[Diagnostic] = []
+        self.sigmas = self._check_sigmas(sigmas)
+        self.random_lanes: list[tuple[str, int, float]] = [
+            (name, i, s) for name, ss in self.sigmas.items() for i, s in enumerate(ss) if s > 0]
+        self.stats: dict[NodeId, Stat] = {}
+        self.rules_used: dict[str, int] = {}
+        self._grads: dict[NodeId, tuple] = {}
+        self._rho_cache: dict[tuple, float] | None = None
+        self.regions: dict[str, Dag] = {}  # mc group bodies by region key
+
+    def _check_sigmas(self, sigmas) -> dict[str, tuple[float, ...]]:
+        out = {}
+        names = {d.name: d for d in self.dag.inputs}
+        for name, value in sigmas.items():
+            if name not in names:
+                raise CompileError([Diagnostic(f"'{self.dag.entry}' has no parameter '{name}' "
+                                               "to give a sigma", None)])
+            lanes = names[name].type.lanes
+            vals = tuple(float(v) for v in np.broadcast_to(np.asarray(value, float), (lanes,)))
+            if any(not math.isfinite(v) or v < 0 for v in vals):
+                raise CompileError([Diagnostic(f"sigma of '{name}' must be finite and >= 0, got "
+                                               f"{', '.join(map(str, vals))}", None)])
+            out[name] = vals
+        return out
+
+    # ---- choosing a rule -------------------------------------------------------------------
+    def resolve(self, nid: NodeId, node: Node) -> tuple[RuleChoice, registry.RuleDef | None]:
+        choice, explicit = self.schedule.choice(nid)
+        names = [choice.name] if explicit else list(FALLBACK.get(choice.name, (choice.name,)))
+        for name in names:
+            rdef = registry.get(node.op, name)
+            if rdef is None:
+                continue
+            params = {}
+            for k, v in choice.params:
+                if k in rdef.params:
+                    if v not in rdef.params[k]:
+                        self.errors.append(_choice_error(
+                            self.dag, nid, f"rule '{choice}': {k} must be one of "
+                            f"{', '.join(rdef.params[k])}"))
+                        return choice, None
+                    params[k] = v
+                elif explicit or k not in registry.params_of(choice.name):
+                    self.errors.append(_choice_error(
+                        self.dag, nid, f"rule '{choice}' has no parameter '{k}' for '{node.op}'"))
+                    return choice, None
+            return RuleChoice(name, tuple(sorted(params.items()))), rdef
+        available = ", ".join(registry.rules_for(node.op))
+        if choice.name not in registry.all_rule_names():
+            msg = f"unknown rule '{choice.name}'"
+        else:
+            msg = f"rule '{choice.name}' does not apply to '{node.op}'"
+        self.errors.append(_choice_error(self.dag, nid, msg,
+                                         Note(f"rules for '{node.op}': {available}")))
+        return choice, None
+
+    # ---- correlations ------------------------------------------------------------------------
+    def grad(self, nid: NodeId) -> tuple[F | float, ...]:
+        """Forward-mode gradient of an unsmoothed node w.r.t. the random input lanes."""
+        from ..passes.ad import gradients
+
+        if nid not in self._grads:
+            self._grads.update(gradients(self.dag, self.b, self.random_lanes, upto=nid,
+                                         known=self._grads))
+        return self._grads[nid]
+
+    def covariance(self, ctx: NodeCtx, i: int, j: int, rho: str) -> F | float:
+        a, c = ctx.args[i], ctx.args[j]
+        if not (a.random and c.random):
+            return 0.0
+        if ctx.node.args[i] == ctx.node.args[j]:
+            return a.var
+        if rho == "zero":
+            return 0.0
+        if rho == "affine":
+            ga, gb = self.grad(ctx.node.args[i]), self.grad(ctx.node.args[j])
+            s2 = [s * s for _, _, s in self.random_lanes]
+            num = sum_f(self.b, [x * y * w for x, y, w in zip(ga, gb, s2)])
+            den = sum_f(self.b, [x * x * w for x, w in zip(ga, s2)]) * sum_f(
+                self.b, [y * y * w for y, w in zip(gb, s2)])
+            if isinstance(num, float) and num == 0.0:
+                return 0.0
+            r = where(den > 0.0, num / sqrt(fmax(den, 1e-300)), 0.0)
+            return r * a.sigma * c.sigma
+        if rho == "sampled":
+            return self.sampled_rho(ctx.nid, i, j) * a.sigma * c.sigma
+        raise AssertionError(rho)
+
+    def sampled_rho(self, nid: NodeId, i: int, j: int) -> float:
+        from .sampled import estimate_correlations
+
+        if self._rho_cache is None:
+            if self.config.sample_points is None:
+                self.errors.append(_choice_error(self.dag, nid, "rho=sampled needs sample points "
+                                                 "(representative input values) to estimate from"))
+                self._rho_cache = {}
+            else:
+                self._rho_cache = estimate_correlations(self.dag, self.sigmas, self.config)
+        return self._rho_cache.get((nid, i, j), 0.0)
+
+    # ---- the walk ----------------------------------------------------------------------------
+    def run(self) -> Smoothed:
+        dag, b = self.dag, self.b
+        for nid, node in dag.nodes.items():  # the unsmoothed program, for plain values and AD
+            b._intern(node, dag.spans.get(nid))
+        stale = sorted(set(self.schedule.choices) - set(dag.nodes))
+        if stale:
+            self.errors.append(Diagnostic(
+                f"the schedule names {len(stale)} node id(s) that are not in this program "
+                f"(e.g. {stale[0]}): was it saved for another program or entry?", None,
+                (Note("'shd dag FILE' lists the node ids of a program"),)))
+        chosen: dict[NodeId, tuple[RuleChoice, registry.RuleDef | None]] = {}
+        random: set[NodeId] = set()
+        for nid, node in dag.nodes.items():
+            if node.op == "input":
+                name, lane = node.attrs
+                if self.sigmas.get(name, (0.0,) * (lane + 1))[lane] > 0:
+                    random.add(nid)
+            elif any(a in random for a in node.args):
+                random.add(nid)
+                chosen[nid] = self.resolve(nid, node)
+        if self.errors:
+            raise CompileError(self.errors, dag.sources)
+        mc_n = {nid: int(c.param("n", "8")) for nid, (c, d) in chosen.items() if c.name == "mc"}
+        groups = mc_groups(dag, mc_n)
+        done_groups: set[int] = set()
+        for unit in self._units(groups):
+            if isinstance(unit, int):
+                self._lower_group(unit, groups, done_groups)
+                continue
+            nid = unit
+            node = dag.nodes[nid]
+            if nid not in random:
+                self.stats[nid] = Stat(F(b, nid), None)
+            elif node.op == "input":
+                name, lane = node.attrs
+                s = self.sigmas[name][lane]
+                self.stats[nid] = Stat(F(b, nid), F(b, b.const(s * s)))
+            else:
+                choice, rdef = chosen[nid]
+                self.stats[nid] = self._apply(nid, node, choice, rdef)
+                self.rules_used[choice.name] = self.rules_used.get(choice.name, 0) + 1
+        if self.errors:
+            raise CompileError(self.errors, dag.sources)
+        means = tuple(self.stats[o].mean.id for o in dag.outputs)
+        variances = None
+        outputs = means
+        if self.config.want_variance:
+            zero = b.const(0.0)
+            variances = tuple((self.stats[o].var.id if self.stats[o].var is not None else zero)
+                              for o in dag.outputs)
+            outputs = means + variances
+        unpruned = len(b.nodes)
+        inputs = list(dag.inputs)
+        smoothed = b.finish(inputs, outputs, dag.out_type, dag.entry, dag.sources,
+                            regions=self.regions)
+        return Smoothed(smoothed, means, variances, self.sigmas, unpruned, dict(self.rules_used))
+
+    def _units(self, groups: dict[NodeId, int]):
+        """Topological order of nodes, with each mc group as one unit (Kahn's algorithm)."""
+        unit_of = {nid: groups.get(nid, nid) for nid in self.dag.nodes}
+        deps: dict[object, set] = {}
+        order: list[object] = []
+        for nid, node in self.dag.nodes.items():
+            u = unit_of[nid]
+            if u not in deps:
+                deps[u] = set()
+                order.append(u)
+            deps[u].update(unit_of[a] for a in node.args if unit_of[a] != u)
+        users: dict[object, list] = {u: [] for u in order}
+        for u in order:
+            for d in deps[u]:
+                users[d].append(u)
+        pending = {u: len(deps[u]) for u in order}
+        ready = [u for u in order if pending[u] == 0]
+        ready.reverse()
+        out = []
+        while ready:
+            u = ready.pop()
+            out.append(u)
+            for w in reversed(users[u]):
+                pending[w] -= 1
+                if pending[w] == 0:
+                    ready.append(w)
+        if len(out) != len(order):
+            raise AssertionError("mc groups are not convex")
+        return out
+
+    def _lower_group(self, g: int, groups: dict[NodeId, int], done: set[int]) -> None:
+        members = [nid for nid in self.dag.nodes if groups.get(nid) == g]
+        inside = set(members)
+        users = {a for nid, node in self.dag.nodes.items() if nid not in inside for a in node.args}
+        needed = [nid for nid in members if nid in users or nid in self.dag.outputs]
+        body, externals, key = build_region(self.dag, members, needed)
+        n = int(self.schedule.choice(members[0])[0].param("n", "8"))
+        b = self.b
+        args = []
+        for a in externals:
+            st = self.stats[a]
+            args += [st.mean.id, (st.var if st.var is not None else F(b, b.const(0.0))).id]
+        args.append(b.input("#point", 0))
+        self.regions[key] = body
+        gnode = b._intern(Node("mc", tuple(args), "g", (key, n, self.config.seed)), None)
+        for k, nid in enumerate(needed):
+            mean = b._intern(Node("mc_mean", (gnode,), self.dag.nodes[nid].kind, (k,)), None)
+            var = b._intern(Node("mc_var", (gnode,), "f", (k,)), None)
+            self.stats[nid] = Stat(F(b, mean), F(b, var))
+        self.rules_used["mc"] = self.rules_used.get("mc", 0) + len(members)
+        done.add(g)
+
+    def _apply(self, nid: NodeId, node: Node, choice: RuleChoice, rdef) -> Stat:
+        args = [self.stats[a] for a in node.args]
+        ctx = NodeCtx(self, nid, node, args, choice)
+        out: Stat = rdef.fn(ctx)
+        if not rdef.guarded:
+            return out
+        var = fmax(out.v if isinstance(out.v, F) else F(self.b, self.b.const(out.v)), 0.0)
+        small = None
+        for s in args:
+            if s.random:
+                c = s.var <= TINY_VAR
+                small = c if small is None else small.ap("and", c)
+        plain = F(self.b, self.b.apply(node.op, [s.mean.id for s in args]))
+        return Stat(where(small, plain, out.mean), where(small, 0.0, var))
+
+
+def sum_f(b: DagBuilder, terms: list) -> F | float:
+    """Sum of F values and floats, skipping exact zeros."""
+    total: F | float = 0.0
+    for t in terms:
+        if isinstance(t, float) and t == 0.0:
+            continue
+        total = t if (isinstance(total, float) and total == 0.0) else total + t
+    return total
+
+
+def lower(dag: Dag, schedule: Schedule, sigmas: Mapping[str, object],
+          config: LowerConfig = LowerConfig()) -> Smoothed:
+    """Smooth `dag` under `schedule`; `sigmas` names the random inputs (see module doc)."""
+    registry._load()
+    return Lowerer(dag, schedule, sigmas, config).run()

@@ -1,0 +1,127 @@
+"""Moments of piecewise polynomials of a Gaussian (SMOOTHING.md §1.6), as DAG fragments.
+
+`partial_moments` gives I_k(a, b) = int_a^b t^k phi(t) dt without cancellation: upper tails
+for a >= 0, mirrored lower tails for b <= 0, an erf difference when the piece straddles 0.
+`piece_moments` standardises each piece's polynomial, sums E, then makes a second, centred
+pass for the variance (subtract E before squaring), so Var never comes from E2 - E^2.
+"""
+from __future__ import annotations
+
+from math import comb
+
+from ..frag import F, Phi, phi, where
+
+Num = "F | float"
+
+
+def _add(a, b):
+    if isinstance(a, float) and a == 0.0:
+        return b
+    if isinstance(b, float) and b == 0.0:
+        return a
+    return a + b
+
+
+def _mul(a, b):
+    if isinstance(a, float):
+        if a == 0.0:
+            return 0.0
+        if a == 1.0:
+            return b
+    if isinstance(b, float):
+        if b == 0.0:
+            return 0.0
+        if b == 1.0:
+            return a
+    return a * b
+
+
+def _power_times_phi(x: F, k: int) -> F:
+    """x^k phi(x), taken as 0 where phi underflows (so inf * 0 never happens)."""
+    d = phi(x)
+    term = d
+    for _ in range(k):
+        term = term * x
+    return where(d > 0.0, term, 0.0)
+
+
+def _upper_tails(x: F | None, kmax: int) -> list:
+    """U_k(x) = int_x^inf t^k phi; x None means +inf (all zero)."""
+    if x is None:
+        return [0.0] * (kmax + 1)
+    u = [Phi(-x), phi(x)]
+    for k in range(2, kmax + 1):
+        u.append((k - 1) * u[k - 2] + _power_times_phi(x, k - 1))
+    return u[: kmax + 1]
+
+
+def partial_moments(a: F | None, b: F | None, kmax: int) -> list:
+    """I_k(a, b) for k = 0..kmax; a None is -inf, b None is +inf."""
+    if a is None and b is None:
+        out = [1.0, 0.0]
+        for k in range(2, kmax + 1):
+            out.append((k - 1) * out[k - 2])
+        return out[: kmax + 1]
+    if b is None:  # upper tail
+        return _upper_tails(a, kmax)
+    if a is None:  # lower tail: (-1)^k U_k(-b)
+        return [_mul((-1.0) ** k, u) for k, u in enumerate(_upper_tails(-b, kmax))]
+    ua, ub = _upper_tails(a, kmax), _upper_tails(b, kmax)
+    right = [_add(x, _mul(-1.0, y)) for x, y in zip(ua, ub)]  # for a >= 0
+    va, vb = _upper_tails(-b, kmax), _upper_tails(-a, kmax)
+    left = [_mul((-1.0) ** k, _add(x, _mul(-1.0, y))) for k, (x, y) in enumerate(zip(va, vb))]
+    mid = [1.0 - Phi(-b) - Phi(a), phi(a) - phi(b)]  # a < 0 < b: nothing cancels
+    for k in range(2, kmax + 1):
+        mid.append((k - 1) * mid[k - 2] + _power_times_phi(a, k - 1)
+                   - _power_times_phi(b, k - 1))
+    mid = mid[: kmax + 1]
+    return [where(a >= 0.0, r, where(b <= 0.0, lft, m)) for r, lft, m in zip(right, left, mid)]
+
+
+def shift_poly(coeffs: list, d, sigma) -> list:
+    """Coefficients in t of sum_j a_j (d + sigma t)^j."""
+    out = [0.0] * len(coeffs)
+    for j, a in enumerate(coeffs):
+        if isinstance(a, float) and a == 0.0:
+            continue
+        for k in range(j + 1):
+            term = _mul(float(comb(j, k)), a)
+            for _ in range(j - k):
+                term = _mul(term, d)
+            for _ in range(k):
+                term = _mul(term, sigma)
+            out[k] = _add(out[k], term)
+    return out
+
+
+def poly_square(q: list) -> list:
+    out = [0.0] * (2 * len(q) - 1)
+    for i, a in enumerate(q):
+        for j, b in enumerate(q):
+            out[i + j] = _add(out[i + j], _mul(a, b))
+    return out
+
+
+def piece_moments(mu: F, sigma: F, pieces: list) -> tuple[F, F]:
+    """E and centred Var of f(X), X ~ N(mu, sigma^2), f a polynomial on each piece.
+
+    pieces: (lo, hi, coeffs, anchor): on [lo, hi) (None = infinite),
+    f(x) = sum_j coeffs[j] (x - anchor)^j."""
+    prepared = []
+    for lo, hi, coeffs, anchor in pieces:
+        a = None if lo is None else (lo - mu) / sigma
+        b = None if hi is None else (hi - mu) / sigma
+        q = shift_poly(coeffs, _add(mu, _mul(-1.0, anchor)), sigma)
+        prepared.append((a, b, q))
+    kmax = max(2 * (len(q) - 1) for _, _, q in prepared)
+    moments = [partial_moments(a, b, kmax) for a, b, _ in prepared]
+    mean = 0.0
+    for (a, b, q), im in zip(prepared, moments):
+        for k, qk in enumerate(q):
+            mean = _add(mean, _mul(qk, im[k]))
+    var = 0.0
+    for (a, b, q), im in zip(prepared, moments):
+        centred = [_add(q[0], _mul(-1.0, mean))] + q[1:]
+        for k, rk in enumerate(poly_square(centred)):
+            var = _add(var, _mul(rk, im[k]))
+    return mean, var

@@ -1,0 +1,66 @@
+"""Moments of one value during lowering, and what a rule sees of its node."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from ..dag import Node, NodeId
+from ..frag import F, sqrt
+
+if TYPE_CHECKING:
+    from .lower import Lowerer
+    from .schedule import RuleChoice
+
+
+@dataclass(frozen=True)
+class Stat:
+    """Mean and variance nodes; var None means the value is deterministic (variance 0)."""
+
+    mean: F
+    var: F | None
+
+    @property
+    def random(self) -> bool:
+        return self.var is not None
+
+    @property
+    def v(self) -> F | float:
+        return self.var if self.var is not None else 0.0
+
+    @property
+    def sigma(self) -> F | float:
+        return sqrt(self.var) if self.var is not None else 0.0
+
+
+@dataclass
+class NodeCtx:
+    """What a rule function gets: the original node, its inputs' moments, the choice."""
+
+    lower: "Lowerer"
+    nid: NodeId
+    node: Node
+    args: list[Stat]
+    choice: "RuleChoice"
+
+    @property
+    def b(self):
+        return self.lower.b
+
+    def const(self, x: float) -> F:
+        return F(self.lower.b, self.lower.b.const(float(x)))
+
+    def param(self, key: str, default: str) -> str:
+        return self.choice.param(key, default)
+
+    def arg_const(self, i: int) -> float | None:
+        """The value of argument i if it is a compile-time constant."""
+        s = self.args[i]
+        return s.mean.value if (s.var is None and s.mean.is_const) else None
+
+    def plain(self, i: int) -> F:
+        """Argument i of the unsmoothed program, evaluated at the input means."""
+        return F(self.lower.b, self.node.args[i])
+
+    def cov(self, i: int, j: int) -> F | float:
+        """Cov(arg i, arg j) under the choice's `rho` parameter (zero, affine or sampled)."""
+        return self.lower.covariance(self, i, j, self.param("rho", "zero"))
