@@ -114,7 +114,9 @@ class DagBuilder:
             return folded
         kinds = [self.nodes[a].kind for a in args]
         for want, got in zip(row.args, kinds):
-            if want != "T" and want != got:
+            # A float where a bool is expected means "!= 0": smoothed programs carry bools
+            # as probabilities. The type checker never lets a user program do either.
+            if want == "f" and got == "b":
                 raise InternalError(f"{opname}: argument kind {got}, expected {want}")
         kind = kinds[1] if row.result == "T" else row.result
         return self._intern(Node(opname, args, kind), span)

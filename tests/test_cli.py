@@ -124,3 +124,50 @@ def test_failed_render_leaves_existing_output_alone(capsys, tmp_path, prog):
     assert shd(capsys, "render", RINGS, "-o", tmp_path / "x.jpg")[0] == 2
     assert shd(capsys, "render", RINGS, "--size", "0x3", "-o", target)[0] == 2
     assert target.read_bytes() == b"precious"
+
+
+def test_eval_smoothed_with_truth(capsys, prog):
+    f = prog("float main(float x) { return sin(x); }")
+    code, out, _ = shd(capsys, "eval", f, "-i", "x=0.5:0.3", "--truth", "20000", "--json")
+    r = json.loads(out)
+    assert code == 0 and set(r) == {"type", "mean", "variance", "truth", "error"}
+    import math
+    assert r["mean"][0] == pytest.approx(math.sin(0.5) * math.exp(-0.045), rel=1e-12)
+    assert abs(r["error"][0]) < 5 * r["truth"]["stderr"][0]
+    code, out, _ = shd(capsys, "eval", f, "-i", "x=0.5:0.3", "--rule", "exact")
+    lines = out.splitlines()
+    assert lines[0].startswith("mean") and lines[1].startswith("variance")
+    assert float(lines[0].split()[1]) == pytest.approx(math.sin(0.5))
+    assert float(lines[1].split()[1]) == pytest.approx(math.cos(0.5) ** 2 * 0.09)
+
+
+@pytest.mark.parametrize("argv,code,message", [
+    (["-i", "x=0.5:-1"], 2, "sigma must be a finite number >= 0"),
+    (["-i", "x=0.5:abc"], 2, "'abc' is not a number"),
+    (["-i", "x=0.5:0.1", "--rule", "gaussian:rho="], 2, "--rule: bad rule"),
+    (["-i", "x=0.5:0.1", "--rule", "nope"], 1, "unknown rule 'nope'"),
+    (["-i", "x=0.5:0.1", "--truth", "0"], 2, "--truth needs a positive number"),
+    (["-i", "x=0.5:0.1,0.2"], 1, "needs 1 sigma, got 2"),
+    (["-i", "x=0.5:0.1", "--schedule", "/nonexistent.json"], 1, "cannot read schedule"),
+])
+def test_eval_smoothing_errors(capsys, prog, argv, code, message):
+    f = prog("float main(float x) { return sin(x); }")
+    got, _, err = shd(capsys, "eval", f, *argv)
+    assert got == code and message in err and "Traceback" not in err
+
+
+def test_bad_schedule_json(capsys, prog, tmp_path):
+    f = prog("float main(float x) { return sin(x); }")
+    s = tmp_path / "bad.json"
+    s.write_text('{"version": 1, "rules": {')
+    code, _, err = shd(capsys, "eval", f, "-i", "x=1:0.1", "--schedule", s)
+    assert code == 1 and "schedule is not valid JSON" in err
+    s.write_text('{"version": 7}')
+    code, _, err = shd(capsys, "eval", f, "-i", "x=1:0.1", "--schedule", s)
+    assert code == 1 and "not a version-1 shd schedule" in err
+
+
+def test_rules_table(capsys):
+    code, out, _ = shd(capsys, "rules")
+    assert code == 0 and out.startswith("| op | exact | gaussian |")
+    assert "| fract | yes | yes | yes | yes | yes | yes | yes |" in out

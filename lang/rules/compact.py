@@ -36,6 +36,8 @@ def half_width(kernel: str, s: Stat, r: F | None) -> F:
 def box_power(ctx: NodeCtx, s: Stat, p: float, kernel: str) -> Stat:
     """x^p: E = mu^p sum e_k t^2k, Var = mu^2p sum v_k t^2k with t = h/mu (SMOOTHING.md §2.2)."""
     mu = s.mean
+    if not s.random:
+        return Stat(mu.ap("pow", float(p)), None)
     integer = p == int(p)
     if integer and p >= 0:
         r = None  # defined everywhere
@@ -81,6 +83,8 @@ def _poly_power(s: Stat, n: int, h: F, kernel: str) -> Stat:
 def box_log(ctx: NodeCtx, s: Stat, kernel: str, natural: bool = True) -> Stat:
     """log x: E = log mu + sum e_k t^2k, Var = sum v_k t^2k (scale-free), t = h/mu <= 1/2."""
     mu = s.mean
+    if not s.random:
+        return Stat(mu.ap("log") * (1.0 if natural else 1.0 / LN2), None)
     h = half_width(kernel, s, fmax(mu, 0.0))
     ok = h > 0.0
     t = h / where(mu > 0.0, mu, 1.0)

@@ -142,7 +142,11 @@ class Lowerer:
                 self.b, [y * y * w for y, w in zip(gb, s2)])
             if isinstance(num, float) and num == 0.0:
                 return 0.0
-            r = where(den > 0.0, num / sqrt(fmax(den, 1e-300)), 0.0)
+            if isinstance(den, float) and isinstance(num, float):
+                r = num / math.sqrt(den) if den > 0 else 0.0
+            else:
+                den = den if isinstance(den, F) else F(self.b, self.b.const(den))
+                r = where(den > 0.0, num / sqrt(fmax(den, 1e-300)), 0.0)
             return r * a.sigma * c.sigma
         if rho == "sampled":
             return self.sampled_rho(ctx.nid, i, j) * a.sigma * c.sigma
@@ -271,7 +275,7 @@ class Lowerer:
         done.add(g)
 
     def _apply(self, nid: NodeId, node: Node, choice: RuleChoice, rdef) -> Stat:
-        args = [self.stats[a] for a in node.args]
+        args = [self._as_float(self.stats[a]) for a in node.args]
         ctx = NodeCtx(self, nid, node, args, choice)
         out: Stat = rdef.fn(ctx)
         if not rdef.guarded:
@@ -284,6 +288,13 @@ class Lowerer:
                 small = c if small is None else small.ap("and", c)
         plain = F(self.b, self.b.apply(node.op, [s.mean.id for s in args]))
         return Stat(where(small, plain, out.mean), where(small, 0.0, var))
+
+
+    def _as_float(self, s: Stat) -> Stat:
+        """Rules see bools as floats: 0/1, or a probability once smoothed."""
+        if self.b.node(s.mean.id).kind == "b":
+            return Stat(where(s.mean, 1.0, 0.0), s.var)
+        return s
 
 
 def sum_f(b: DagBuilder, terms: list) -> F | float:

@@ -1,0 +1,351 @@
+"""Numerical-convolution references for the smoothing-rule accuracy tests, and helpers to run
+shd on one-op programs.
+
+Nothing here uses shd's rule code: every reference is a numerical integral (scipy's adaptive
+quad, split at every breakpoint), an exact discrete sum, or Gauss-Legendre on polynomial
+pieces (exact to rounding there).
+
+Gaussian references (X ~ N(mu, sigma^2)):
+- `gauss_moments(f, mu, sigma, breaks=...)`: E[f(X)] and the *centred* Var = int (f - E)^2 phi,
+  by quad in z = (x - mu)/sigma over [-12, 12] (shifted/widened with `zlo`, `zhi` for exp),
+  split at every breakpoint inside the window. `fshift(mu, d)` evaluates f(mu + d) without
+  rounding mu + d (sin/cos via the addition formula), for large |mu| with small sigma.
+- `periodic_moments(f, period, mu, sigma, breaks_in_period)`: f periodic. Reduces mu exactly
+  (math.fmod); direct split quad while sigma/period <= 0.5, else the wrapped-normal density
+  (its Fourier series) integrated over one period, split at the breaks.
+- `floor_moments`: floor(X) as the exact discrete distribution P(floor X = n).
+Compact-kernel references (box half-width h, tent half-width w):
+- `kernel_moments(f, mu, half, kernel, breaks)`: the kernel integral itself, by quad over the
+  support split at the breaks (and at 0 for the tent), or by Gauss-Legendre per piece when
+  there are many pieces (`poly_pieces=True`: f is a polynomial on each piece, so GL is exact).
+Two-input references (independent A, B):
+- `gauss2_moments(f, ma, sa, mb, sb, kinks)`: nested quad, the inner integral split where a
+  kink function of the outer variable says (a = b for min/max/compare).
+"""
+from __future__ import annotations
+
+import functools
+import math
+import warnings
+
+import numpy as np
+from scipy import integrate, special
+
+SQRT2PI = math.sqrt(2.0 * math.pi)
+ZMAX = 12.0
+EPSREL = 1e-13
+LIMIT = 400
+
+
+def phi(z):
+    return math.exp(-0.5 * z * z) / SQRT2PI
+
+
+def ndtr(z):
+    return float(special.ndtr(z))
+
+
+def _quad(g, a, b, epsabs=0.0, epsrel=EPSREL):
+    if not b > a:
+        return 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", integrate.IntegrationWarning)
+        val, _err = integrate.quad(g, a, b, epsabs=epsabs, epsrel=epsrel, limit=LIMIT)
+    return val
+
+
+def _split_sum(g, points, epsabs=0.0, epsrel=EPSREL):
+    return math.fsum(_quad(g, a, b, epsabs, epsrel) for a, b in zip(points[:-1], points[1:]))
+
+
+def _points(lo, hi, inner):
+    pts = sorted({p for p in inner if lo < p < hi})
+    return [lo] + pts + [hi]
+
+
+# ---- Gaussian, one input ----------------------------------------------------------------------
+class Moments(tuple):
+    """(E, Var, E2)."""
+
+    def __new__(cls, e, var, e2=None):
+        if e2 is None:
+            e2 = var + e * e
+        return super().__new__(cls, (float(e), float(var), float(e2)))
+
+    E = property(lambda s: s[0])
+    Var = property(lambda s: s[1])
+    E2 = property(lambda s: s[2])
+
+    @property
+    def scale(self):
+        return max(abs(self[0]), math.sqrt(max(self[2], 0.0)))
+
+
+def gauss_moments(f, mu, sigma, breaks=(), *, fshift=None, zlo=-ZMAX, zhi=ZMAX,
+                  ebreaks_z=()):
+    """E, centred Var and E2 of f(X), X ~ N(mu, sigma^2), by split quad in z."""
+    mu, sigma = float(mu), float(sigma)
+    if fshift is None:
+        def val(z):
+            return f(mu + sigma * z)
+    else:
+        def val(z):
+            return fshift(mu, sigma * z)
+    zs = [(b - mu) / sigma for b in breaks] + list(ebreaks_z)
+    pts = _points(zlo, zhi, zs + [0.0])
+    e2 = _split_sum(lambda z: val(z) ** 2 * phi(z), pts)
+    l1 = _split_sum(lambda z: abs(val(z)) * phi(z), pts)
+    e = _split_sum(lambda z: val(z) * phi(z), pts, epsabs=1e-17 * l1)
+    var = _split_sum(lambda z: (val(z) - e) ** 2 * phi(z), pts)
+    return Moments(e, var, e2)
+
+
+def exp_moments(mu, sigma, k=1.0):
+    """Moments of exp(k X) by quad, with e^mu factored out (so mu + sigma z is never rounded)
+    and the centred integrand as one exponential (no overflow of f^2 near 2mu + 2v = 709).
+    A moment past the double range is inf."""
+    mu, s = k * float(mu), abs(k) * float(sigma)
+    lo, hi = -ZMAX, 2.0 * s + ZMAX
+    pts = _points(lo, hi, [0.0, s, 2.0 * s])
+    c = math.log(SQRT2PI)
+    i1 = _split_sum(lambda z: math.exp(s * z - 0.5 * z * z - c), pts)  # E / e^mu
+    li = math.log(i1)
+
+    def centred(z):  # (e^(s z) - I)^2 phi(z) = exp(2 log|expm1(s z - log I)| + 2 log I - z^2/2)
+        x = s * z - li
+        if x == 0.0:
+            return 0.0
+        lad = x + math.log(-math.expm1(-x)) if x > 30.0 else math.log(abs(math.expm1(x)))
+        arg = 2.0 * lad + 2.0 * li - 0.5 * z * z - c
+        return math.exp(arg) if arg < 709.78 else math.inf
+    iv = _split_sum(centred, pts)  # Var / e^(2 mu)
+    big = 700.0
+
+    def scaled(x, m):  # x * e^m without spurious overflow
+        if x == 0.0:
+            return 0.0
+        lx = math.log(x) + m
+        return math.inf if lx > 709.78 else (x * math.exp(m) if m < big else math.exp(lx))
+    e, var = scaled(i1, mu), scaled(iv, 2.0 * mu)
+    return Moments(e, var, math.inf if (var == math.inf or e * e == math.inf) else None)
+
+
+def sin_shift(mu, d):
+    return math.sin(mu) * math.cos(d) + math.cos(mu) * math.sin(d)
+
+
+def cos_shift(mu, d):
+    return math.cos(mu) * math.cos(d) - math.sin(mu) * math.sin(d)
+
+
+def wrapped_density(u, m, sigma, period, kmax=80):
+    """Density of (X mod period) at u in [0, period), X ~ N(m, sigma^2) (Fourier form)."""
+    total = 1.0
+    s = sigma / period
+    for k in range(1, kmax + 1):
+        damp = math.exp(-2.0 * math.pi ** 2 * k * k * s * s)
+        if damp < 1e-300:
+            break
+        total += 2.0 * math.cos(2.0 * math.pi * k * (u - m) / period) * damp
+    return total / period
+
+
+def periodic_moments(f, period, mu, sigma, breaks_in_period=(0.0,), *, fshift=None):
+    """Moments of a `period`-periodic f (f given on all reals; evaluated at reduced points)."""
+    period = abs(float(period))
+    m = math.fmod(float(mu), period)  # exact
+    if m < 0:
+        m += period  # one rounding at most; only the phase, not the function's value
+    if sigma / period <= 0.5:
+        nlo = math.floor((m - ZMAX * sigma) / period) - 1
+        nhi = math.floor((m + ZMAX * sigma) / period) + 1
+        brk = [b + k * period for k in range(nlo, nhi + 1) for b in breaks_in_period]
+        return gauss_moments(f, m, sigma, brk, fshift=fshift)
+    pts = _points(0.0, period, list(breaks_in_period))
+    w = functools.partial(wrapped_density, m=m, sigma=sigma, period=period)
+    # evaluate f strictly inside each piece: f(u) on [0, period)
+    e2 = _split_sum(lambda u: f(u) ** 2 * w(u), pts)
+    l1 = _split_sum(lambda u: abs(f(u)) * w(u), pts)
+    e = _split_sum(lambda u: f(u) * w(u), pts, epsabs=1e-17 * l1)
+    var = _split_sum(lambda u: (f(u) - e) ** 2 * w(u), pts)
+    return Moments(e, var, e2)
+
+
+def _interval_probs(m, sigma, ks):
+    """P(k <= m + sigma Z < k + 1) for integer offsets ks, without cancellation."""
+    a = (ks - m) / sigma
+    b = (ks + 1.0 - m) / sigma
+    right = special.ndtr(-a) - special.ndtr(-b)  # good for a >= 0
+    left = special.ndtr(b) - special.ndtr(a)  # good for b <= 0
+    mid = 1.0 - special.ndtr(-b) - special.ndtr(a)
+    return np.where(a >= 0, right, np.where(b <= 0, left, mid))
+
+
+def floor_moments(mu, sigma, ceil=False):
+    """floor(X) (or ceil(X) = floor(X) + 1 a.s.) by the exact discrete distribution."""
+    n0 = math.floor(mu)
+    m = mu - n0  # exact
+    lo = math.floor(m - 13 * sigma) - 1
+    hi = math.floor(m + 13 * sigma) + 1
+    ks = np.arange(lo, hi + 1, dtype=np.float64)
+    p = _interval_probs(m, sigma, ks)
+    ek = math.fsum(ks * p)
+    var = math.fsum((ks - ek) ** 2 * p)
+    e = n0 + ek + (1.0 if ceil else 0.0)
+    return Moments(e, var)
+
+
+# ---- compact kernels --------------------------------------------------------------------------
+SQRT3, SQRT6 = math.sqrt(3.0), math.sqrt(6.0)
+_GL = {n: np.polynomial.legendre.leggauss(n) for n in (12, 24)}
+
+
+def kernel_half_width(kernel, sigma, r=math.inf):
+    base = (SQRT3 if kernel == "box" else SQRT6) * sigma
+    return min(base, 0.5 * r)
+
+
+def _kernel_weight(kernel, s):
+    return 0.5 if kernel == "box" else 1.0 - abs(s)
+
+
+def kernel_moments(f, mu, half, kernel, breaks=(), *, poly_pieces=False, max_quad_pieces=64):
+    """E, centred Var, E2 of f(mu + half*U), U with density 1/2 (box) or 1 - |u| (tent)."""
+    mu, half = float(mu), float(half)
+    inner = [(b - mu) / half for b in breaks]
+    if kernel == "tent":
+        inner.append(0.0)
+    pts = _points(-1.0, 1.0, inner)
+    if poly_pieces and len(pts) > max_quad_pieces:
+        return _kernel_gl(f, mu, half, kernel, pts)
+
+    def val(s):
+        return f(mu + half * s)
+
+    def wt(s):
+        return _kernel_weight(kernel, s)
+    e2 = _split_sum(lambda s: val(s) ** 2 * wt(s), pts)
+    l1 = _split_sum(lambda s: abs(val(s)) * wt(s), pts)
+    e = _split_sum(lambda s: val(s) * wt(s), pts, epsabs=1e-17 * l1)
+    var = _split_sum(lambda s: (val(s) - e) ** 2 * wt(s), pts)
+    return Moments(e, var, e2)
+
+
+def _kernel_gl(f, mu, half, kernel, pts):
+    """Gauss-Legendre (24 nodes) per piece: exact for polynomial pieces times the linear
+    kernel weight; vectorised, for supports spanning thousands of pieces."""
+    x, w = _GL[24]
+    a = np.asarray(pts[:-1])[:, None]
+    b = np.asarray(pts[1:])[:, None]
+    s = 0.5 * (a + b) + 0.5 * (b - a) * x[None, :]
+    ws = 0.5 * (b - a) * w[None, :]
+    kw = 0.5 if kernel == "box" else 1.0 - np.abs(s)
+    vals = f(mu + half * s)
+    e = math.fsum((vals * kw * ws).ravel())
+    var = math.fsum(((vals - e) ** 2 * kw * ws).ravel())
+    return Moments(e, var)
+
+
+# ---- two independent inputs -------------------------------------------------------------------
+def gauss2_moments(f, ma, sa, mb, sb, kinks=None, *, epsrel=1e-12):
+    """E, centred Var of f(A, B) for independent A ~ N(ma, sa^2), B ~ N(mb, sb^2), by nested
+    quad in (za, zb) over [-12, 12]^2; `kinks(a)` lists b-values where f(a, .) breaks."""
+    def inner(g, za):
+        a = ma + sa * za
+        brk = [] if kinks is None else [(k - mb) / sb for k in kinks(a)]
+        pts = _points(-ZMAX, ZMAX, brk)
+        return _split_sum(lambda zb: g(a, mb + sb * zb) * phi(zb), pts, epsrel=epsrel)
+
+    outer_pts = [-ZMAX, 0.0, ZMAX]
+
+    def outer(g):
+        return _split_sum(lambda za: inner(g, za) * phi(za), outer_pts, epsrel=epsrel)
+    e = outer(f)
+    var = outer(lambda a, b: (f(a, b) - e) ** 2)
+    return Moments(e, var)
+
+
+def gauss2_hermite(f, ma, sa, mb, sb, rho=0.0, n=80):
+    """E, centred Var of a smooth f(A, B) for a bivariate Gaussian, n x n Gauss-Hermite."""
+    x, w = np.polynomial.hermite_e.hermegauss(n)
+    w = w / w.sum()
+    za, zb = np.meshgrid(x, x, indexing="ij")
+    ww = np.outer(w, w)
+    a = ma + sa * za
+    b = mb + sb * (rho * za + math.sqrt(max(1.0 - rho * rho, 0.0)) * zb)
+    v = f(a, b)
+    e = math.fsum((v * ww).ravel())
+    var = math.fsum(((v - e) ** 2 * ww).ravel())
+    return Moments(e, var)
+
+
+# ---- running shd ------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=4096)
+def _lowered(src, rule, sigmas):
+    from shd_lang.compile import compile_source
+    from shd_lang.rules.lower import lower
+    from shd_lang.rules.schedule import Schedule
+
+    dag = compile_source(src)
+    return lower(dag, Schedule.uniform(rule), dict(sigmas)).dag
+
+
+def shd_moments(src, rule, sigmas, points):
+    """(mean, var) arrays of shd's smoothed program at the given points.
+
+    sigmas: {input: sigma}; points: {input: array of means}."""
+    from shd_lang.interp import evaluate
+
+    dag = _lowered(src, rule, tuple(sorted((k, float(v)) for k, v in sigmas.items())))
+    out = evaluate(dag, {k: np.atleast_1d(np.asarray(v, float)) for k, v in points.items()})
+    return out[0], out[1]
+
+
+def unary_src(expr):
+    """A one-input program `float main(float x) { return EXPR; }`."""
+    return "float main(float x) { return %s; }" % expr
+
+
+def shd1(expr, rule, sigma, mus):
+    return shd_moments(unary_src(expr), rule, {"x": sigma}, {"x": mus})
+
+
+# ---- tolerances -------------------------------------------------------------------------------
+class Tol:
+    """|E - E_ref| <= e_atol + e_rtol * scale, scale = max(|E|, sqrt(E2));
+    |Var - Var_ref| <= v_rtol * |Var_ref| + v_afloor * scale^2 + v_atol."""
+
+    def __init__(self, e_atol=1e-11, e_rtol=1e-9, v_rtol=1e-8, v_afloor=1e-13, v_atol=0.0,
+                 why="exact"):
+        self.e_atol, self.e_rtol = e_atol, e_rtol
+        self.v_rtol, self.v_afloor, self.v_atol = v_rtol, v_afloor, v_atol
+        self.why = why
+
+    def e_tol(self, ref):
+        return self.e_atol + self.e_rtol * ref.scale
+
+    def v_tol(self, ref):
+        return self.v_rtol * abs(ref.Var) + self.v_afloor * ref.scale ** 2 + self.v_atol
+
+
+EXACT = Tol()
+
+
+def errors(mean, var, ref):
+    """(abs err E, abs err Var, rel err Var)."""
+    de = abs(float(mean) - ref.E)
+    dv = abs(float(var) - ref.Var)
+    rv = dv / abs(ref.Var) if ref.Var != 0 else (0.0 if dv == 0 else math.inf)
+    return de, dv, rv
+
+
+def check(mean, var, ref, tol=EXACT, where=""):
+    """None if within tolerance, else a message."""
+    de, dv, _ = errors(mean, var, ref)
+    msgs = []
+    if not (de <= tol.e_tol(ref)):
+        msgs.append(f"E: shd {float(mean)!r} ref {ref.E!r} |err| {de:.3g} > tol {tol.e_tol(ref):.3g}")
+    if not (dv <= tol.v_tol(ref)):
+        msgs.append(f"Var: shd {float(var)!r} ref {ref.Var!r} |err| {dv:.3g} > tol "
+                    f"{tol.v_tol(ref):.3g}")
+    return f"{where}: " + "; ".join(msgs) if msgs else None

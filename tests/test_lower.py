@@ -1,0 +1,174 @@
+"""lower(): schedules, choices, fallbacks, located errors, pruning, MC groups."""
+import json
+
+import numpy as np
+import pytest
+
+from shd_cli import main
+from shd_lang.compile import compile_source
+from shd_lang.diagnostics import CompileError
+from shd_lang.interp import evaluate
+from shd_lang.ops import OPS
+from shd_lang.rules import registry
+from shd_lang.rules.lower import LowerConfig, lower
+from shd_lang.rules.schedule import ChoiceError, RuleChoice, Schedule
+
+SRC = "float main(float x, float t) {\n  float a = sin(x * 3.0) + t;\n  return fract(a) * cos(t);\n}\n"
+
+
+def node_of(dag, op):
+    return next(nid for nid, n in dag.nodes.items() if n.op == op)
+
+
+def smooth(src, rule, sigmas, **inputs):
+    dag = compile_source(src)
+    sm = lower(dag, Schedule.uniform(rule) if isinstance(rule, str) else rule, sigmas)
+    out = evaluate(sm.dag, inputs)[:, 0]
+    return out[: len(sm.means)], out[len(sm.means):], sm
+
+
+def test_every_language_op_has_exact_and_every_rule_names_an_op():
+    for op in registry.LANGUAGE_OPS:
+        assert "exact" in registry.rules_for(op), op
+        assert OPS[op].d is not None and OPS[op].fn is not None, op
+    for (op, name) in registry.RULES:
+        assert op in OPS and name in ("exact", "gaussian", "dorn", "box", "tent", "truncated", "mc")
+
+
+def test_ops_with_a_finite_gaussian_smoothing_have_gaussian():
+    no_gaussian = {"tan", "asin", "acos", "log", "log2", "sqrt", "inversesqrt", "eq", "ne"}
+    for op in registry.LANGUAGE_OPS:
+        assert ("gaussian" in registry.rules_for(op)) == (op not in no_gaussian), op
+
+
+def test_choice_parsing_and_json_round_trip():
+    assert str(RuleChoice.parse("mc:16")) == "mc:16"
+    assert RuleChoice.parse("gaussian:rho=affine").param("rho") == "affine"
+    for bad in ["", ":3", "gaussian:rho=", "x y"]:
+        with pytest.raises(ChoiceError):
+            RuleChoice.parse(bad)
+    dag = compile_source(SRC)
+    s = Schedule(RuleChoice.parse("dorn"), {node_of(dag, "sin"): RuleChoice.parse("mc:8"),
+                                            node_of(dag, "fract"): RuleChoice.parse("truncated")})
+    back = Schedule.from_json(json.loads(s.dumps()))
+    assert back == s and back.content_hash() == s.content_hash()
+    assert s.with_choice(node_of(dag, "sin"), RuleChoice("exact")).content_hash() != s.content_hash()
+
+
+def test_schedule_survives_whitespace_edits():
+    dag = compile_source(SRC)
+    s = Schedule(RuleChoice("gaussian"), {node_of(dag, "fract"): RuleChoice("truncated")})
+    edited = compile_source("// edited\n" + SRC.replace("  ", "\t\t").replace("\n", "\n\n"))
+    sm = lower(edited, s, {"x": 0.1})
+    assert sm.rules_used.get("truncated") == 1
+
+
+def test_a_choice_that_does_not_apply_is_a_located_error(tmp_path, capsys):
+    dag = compile_source(SRC, "prog.shd")
+    s = Schedule(RuleChoice("gaussian"), {node_of(dag, "sin"): RuleChoice("truncated")})
+    with pytest.raises(CompileError) as info:
+        lower(dag, s, {"x": 0.1})
+    d = info.value.diagnostics[0]
+    assert "rule 'truncated' does not apply to 'sin'" in d.message
+    assert (d.span.line, d.span.col) == (2, 13)
+    f = tmp_path / "prog.shd"
+    f.write_text(SRC)
+    sched = tmp_path / "s.json"
+    sched.write_text(s.dumps())
+    code = main(["eval", str(f), "-i", "x=0.2:0.1", "-i", "t=0", "--schedule", str(sched)])
+    err = capsys.readouterr().err
+    assert code == 1 and f"{f}:2:13: error: rule 'truncated' does not apply to 'sin'" in err
+    assert "note: rules for 'sin': dorn, exact, gaussian, mc" in err
+
+
+def test_stale_node_ids_are_reported():
+    dag = compile_source(SRC)
+    with pytest.raises(CompileError, match="not in this program"):
+        lower(dag, Schedule(RuleChoice("gaussian"), {"0123456789abcdef": RuleChoice("exact")}),
+              {"x": 0.1})
+
+
+def test_uniform_default_falls_back_where_an_op_lacks_the_rule():
+    mean, var, sm = smooth("float main(float x) { return sqrt(x) + sin(x); }", "gaussian",
+                           {"x": 0.1}, x=2.0)
+    assert sm.rules_used == {"box": 1, "gaussian": 2}
+    assert np.isfinite(mean).all() and (var > 0).all()
+
+
+def test_deterministic_nodes_carry_no_variance_and_are_not_smoothed():
+    dag = compile_source(SRC)
+    sm = lower(dag, Schedule.uniform("gaussian"), {"x": 0.1})  # t is a uniform
+    t_lane = dag.input("t").lanes[0]
+    assert any(n.op == "cos" and n.args == (t_lane,) for n in sm.dag.nodes.values())
+    assert sm.rules_used == {"gaussian": 5}  # mul, sin, add, fract, mul: not cos(t)
+
+
+def test_means_only_prunes_variance_work():
+    dag = compile_source(SRC)
+    both = lower(dag, Schedule.uniform("gaussian"), {"x": 0.1})
+    means = lower(dag, Schedule.uniform("gaussian"), {"x": 0.1}, LowerConfig(want_variance=False))
+    assert len(means.dag) < len(both.dag) <= both.unpruned_nodes
+
+
+def test_no_random_input_means_the_plain_program():
+    dag = compile_source(SRC)
+    sm = lower(dag, Schedule.uniform("gaussian"), {})
+    got = evaluate(sm.dag, {"x": 0.3, "t": 0.2})[:, 0]
+    assert got[0] == evaluate(dag, {"x": 0.3, "t": 0.2})[0, 0] and got[1] == 0.0
+
+
+def test_var_x_minus_x_is_zero_and_x_plus_x_is_four_v():
+    _, var, _ = smooth("float main(float x) { return x - x; }", "gaussian", {"x": 0.5}, x=1.0)
+    assert var[0] == 0.0
+    _, var, _ = smooth("float main(float x) { return x + x; }", "gaussian", {"x": 0.5}, x=1.0)
+    assert var[0] == pytest.approx(1.0)
+
+
+def test_all_mc_is_supersampling_and_is_deterministic():
+    src = "float main(float x, float y) { return fract(x * 7.0) * step(0.3, y); }"
+    dag = compile_source(src)
+    sm = lower(dag, Schedule.uniform("mc:16"), {"x": 0.2, "y": 0.2})
+    assert [n.op for n in sm.dag.nodes.values()].count("mc") == 1
+    pts = {"x": np.full(4000, 0.4), "y": np.full(4000, 0.35)}
+    a = evaluate(sm.dag, pts)
+    assert np.array_equal(a, evaluate(sm.dag, pts))  # a pure function of (point, sample)
+    assert len(np.unique(a[0])) > 100  # different points draw different samples
+    rng = np.random.default_rng(0)
+    xs, ys = 0.4 + 0.2 * rng.standard_normal(400_000), 0.35 + 0.2 * rng.standard_normal(400_000)
+    truth = evaluate(dag, {"x": xs, "y": ys})[0].mean()
+    # The average of 4000 independent 16-sample estimates is the truth to ~ 0.3 / sqrt(64000).
+    assert abs(a[0].mean() - truth) < 5 * 0.3 / np.sqrt(64000)
+
+
+def test_mc_group_between_other_rules_stays_convex():
+    src = ("float main(float x) {\n  float a = sin(x);\n  float b = a * 2.0;\n"
+           "  float c = exp(a) + b;\n  return c * a;\n}\n")
+    dag = compile_source(src)
+    mc = RuleChoice("mc", (("n", "8"),))
+    s = Schedule(RuleChoice("gaussian"), {node_of(dag, "sin"): mc, node_of(dag, "add"): mc})
+    sm = lower(dag, s, {"x": 0.3})  # sin and add are not adjacent: two groups
+    assert [n.op for n in sm.dag.nodes.values()].count("mc") == 2
+    out = evaluate(sm.dag, {"x": np.full(8, 0.5)})
+    assert np.isfinite(out).all()
+
+
+def test_sampled_rho_needs_and_uses_points():
+    src = "float main(float x) { float a = x * 2.0; float b = x + 1.0; return a * b; }"
+    dag = compile_source(src)
+    with pytest.raises(CompileError, match="sampled needs sample points"):
+        lower(dag, Schedule.uniform("gaussian:rho=sampled"), {"x": 0.1})
+    cfg = LowerConfig(sample_points={"x": np.array([0.5, 1.0])})
+    sm = lower(dag, Schedule.uniform("gaussian:rho=sampled"), {"x": 0.1}, cfg)
+    aff = lower(dag, Schedule.uniform("gaussian:rho=affine"), {"x": 0.1})
+    v1, v2 = evaluate(sm.dag, {"x": 0.7})[:, 0], evaluate(aff.dag, {"x": 0.7})[:, 0]
+    assert v1 == pytest.approx(v2, rel=1e-6)  # affine operands: rho = 1 exactly either way
+
+
+def test_bad_rule_names_and_params():
+    dag = compile_source(SRC)
+    with pytest.raises(CompileError, match="unknown rule 'nope'"):
+        lower(dag, Schedule.uniform("nope"), {"x": 0.1})
+    with pytest.raises(CompileError, match="rho must be one of"):
+        lower(dag, Schedule.uniform("gaussian:rho=weird"), {"x": 0.1})
+    with pytest.raises(CompileError, match="sigma of 'x' must be finite"):
+        lower(dag, Schedule.uniform("gaussian"), {"x": -1.0})
