@@ -64,10 +64,32 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--truth", type=int, metavar="N",
                    help="also print a seeded N-sample Monte-Carlo estimate of the convolution "
                    "and the rule's error against it")
+    e.add_argument("--backend", choices=("interp", "c"), default="interp",
+                   help="interp: the numpy reference interpreter (default); c: emit C, build "
+                   "it with gcc (cached) and run it through ctypes")
     e.add_argument("--json", action="store_true",
                    help='print {"type", "mean", "variance"} as JSON (lists, even for a scalar; '
                    'non-finite numbers as the strings "nan", "inf", "-inf")')
     e.set_defaults(handler=commands.cmd_eval)
+
+    c = sub.add_parser("emit-c", help="write the C translation unit of a (smoothed) program",
+                       description="Emit the C code of FILE's entry function, smoothed if "
+                       "--sigma gives a random input (with --rule, default gaussian, or "
+                       "--schedule). The entry point is documented at the top of the file.")
+    c.add_argument("file", metavar="FILE.shd")
+    c.add_argument("-o", "--output", required=True, metavar="OUT.c",
+                   help="C file to write (written atomically)")
+    c.add_argument("--entry", metavar="NAME", default="main", help="entry function (default: main)")
+    c.add_argument("--sigma", action="append", default=[], metavar="NAME=SIGMA",
+                   help="standard deviation of a random input (vectors: a comma list)")
+    c.add_argument("--varying", metavar="NAMES",
+                   help="comma list of per-point inputs; the others are per-call uniforms "
+                   "(default: every input is per-point)")
+    c.add_argument("--rule", metavar="RULE", help="one rule for every node (see 'shd eval --help')")
+    c.add_argument("--schedule", metavar="FILE.json", help="a saved schedule")
+    c.add_argument("--no-variance", action="store_true",
+                   help="compute only the smoothed means (what a renderer needs)")
+    c.set_defaults(handler=commands.cmd_emit_c)
 
     ru = sub.add_parser("rules", help="list the smoothing rules of every op",
                         description="Print, for every op, the smoothing rules it has (a "

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from shd_lang.compile import check_file, compile_file
 from shd_lang.dag import Dag
-from shd_lang.diagnostics import InputError
+from shd_lang.diagnostics import InputError, InternalError
 from shd_lang.interp import evaluate
 from shd_lang.rules.lower import LowerConfig, lower
 from shd_lang.rules.schedule import ChoiceError, Schedule
@@ -137,10 +137,10 @@ def cmd_eval(args) -> int:
         schedule = schedule or Schedule.uniform("gaussian")
         config = LowerConfig(sample_points={k: np.asarray(v, float) for k, v in means.items()})
         sm = lower(dag, schedule, sigmas, config)
-        out = evaluate(sm.dag, means)[:, 0]
+        out = run_backend(sm.dag, means, args.backend)
         mean, var = out[: len(sm.means)], out[len(sm.means):]
     else:
-        mean = evaluate(dag, means)[:, 0]
+        mean = run_backend(dag, means, args.backend)
         var = np.zeros_like(mean)
     for i, x in enumerate(mean):
         if np.isnan(x):
@@ -166,6 +166,65 @@ def cmd_eval(args) -> int:
                   f"error     {format_value(dag, mean - t_mean, smoothed=True)}"]
     print(json.dumps(result) if args.json else "\n".join(lines))
     return 0
+
+
+def run_backend(dag: Dag, inputs: dict, backend: str) -> np.ndarray:
+    if backend == "interp":
+        return evaluate(dag, inputs)[:, 0]
+    from shd_backend_c.build import BuildError
+    from shd_backend_c.compile import evaluate_c
+
+    try:
+        return evaluate_c(dag, inputs)[:, 0]
+    except BuildError as exc:
+        raise InternalError(f"the generated C did not build: {exc}") from None
+
+
+def cmd_emit_c(args) -> int:
+    from shd_backend_c.emit import emit
+
+    dag = compile_file(args.file, args.entry)
+    sigmas: dict[str, list[float]] = {}
+    for item in args.sigma:
+        name, eq, value = item.partition("=")
+        if not eq or not name.strip():
+            raise UsageError(f"--sigma '{item}': expected NAME=SIGMA")
+        try:
+            sigmas[name.strip()] = [float(v) for v in value.split(",")]
+        except ValueError:
+            raise UsageError(f"--sigma '{item}': '{value}' is not a number") from None
+    sigmas = bind(dag, sigmas, "sigma")
+    schedule = schedule_from_args(args)
+    if schedule is not None or sigmas:
+        config = LowerConfig(want_variance=not args.no_variance)
+        dag = lower(dag, schedule or Schedule.uniform("gaussian"), sigmas, config).dag
+    varying = None
+    if args.varying is not None:
+        varying = [v.strip() for v in args.varying.split(",") if v.strip()]
+        unknown = sorted(set(varying) - {d.name for d in dag.inputs})
+        if unknown:
+            raise InputError(f"--varying names no parameter of '{dag.entry}': {', '.join(unknown)}")
+    source, layout = emit(dag, varying)
+    write_text_atomic(Path(args.output), source)
+    print(f"wrote {args.output}: {len(source.splitlines())} lines, {len(dag)} nodes, "
+          f"{len(layout.varying)} varying + {len(layout.uniform)} uniform input lanes, "
+          f"{layout.outputs} outputs")
+    return 0
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    import os
+    import tempfile
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".shd-", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 def cmd_rules(args) -> int:

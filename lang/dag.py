@@ -80,11 +80,13 @@ class DagBuilder:
     def __init__(self):
         self.nodes: dict[NodeId, Node] = {}
         self.spans: dict[NodeId, Span] = {}
+        self.default_span: Span | None = None  # for nodes built without a span of their own
 
     def _intern(self, node: Node, span: Span | None) -> NodeId:
         nid = node_key(node.op, node.args, node.kind, node.attrs)
         if nid not in self.nodes:
             self.nodes[nid] = node
+            span = span or self.default_span
             if span is not None:
                 self.spans[nid] = span
         return nid

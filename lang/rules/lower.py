@@ -204,7 +204,9 @@ class Lowerer:
                 self.stats[nid] = Stat(F(b, nid), F(b, b.const(s * s)))
             else:
                 choice, rdef = chosen[nid]
+                b.default_span = dag.spans.get(nid)  # rule-built nodes map to their node's line
                 self.stats[nid] = self._apply(nid, node, choice, rdef)
+                b.default_span = None
                 self.rules_used[choice.name] = self.rules_used.get(choice.name, 0) + 1
         if self.errors:
             raise CompileError(self.errors, dag.sources)

@@ -33,6 +33,7 @@ from scipy import integrate, special
 
 SQRT2PI = math.sqrt(2.0 * math.pi)
 ZMAX = 12.0
+ZFAR = 37.0
 EPSREL = 1e-13
 LIMIT = 400
 
@@ -92,6 +93,12 @@ def gauss_moments(f, mu, sigma, breaks=(), *, fshift=None, zlo=-ZMAX, zhi=ZMAX,
         def val(z):
             return fshift(mu, sigma * z)
     zs = [(b - mu) / sigma for b in breaks] + list(ebreaks_z)
+    # A breakpoint just outside the window still matters where f is ~constant inside it
+    # (the tail mass beyond it is the whole variance): widen to it, up to where phi underflows.
+    if any(-ZFAR < z < zlo for z in zs):
+        zlo = -ZFAR - 2.0
+    if any(zhi < z < ZFAR for z in zs):
+        zhi = ZFAR + 2.0
     pts = _points(zlo, zhi, zs + [0.0])
     e2 = _split_sum(lambda z: val(z) ** 2 * phi(z), pts)
     l1 = _split_sum(lambda z: abs(val(z)) * phi(z), pts)
@@ -247,16 +254,17 @@ def _kernel_gl(f, mu, half, kernel, pts):
 
 
 # ---- two independent inputs -------------------------------------------------------------------
-def gauss2_moments(f, ma, sa, mb, sb, kinks=None, *, epsrel=1e-12):
+def gauss2_moments(f, ma, sa, mb, sb, kinks=None, *, outer_breaks=(), epsrel=1e-12):
     """E, centred Var of f(A, B) for independent A ~ N(ma, sa^2), B ~ N(mb, sb^2), by nested
-    quad in (za, zb) over [-12, 12]^2; `kinks(a)` lists b-values where f(a, .) breaks."""
+    quad in (za, zb) over [-12, 12]^2; `kinks(a)` lists b-values where f(a, .) breaks, and
+    `outer_breaks` the a-values where f(., b) breaks for every b."""
     def inner(g, za):
         a = ma + sa * za
         brk = [] if kinks is None else [(k - mb) / sb for k in kinks(a)]
         pts = _points(-ZMAX, ZMAX, brk)
         return _split_sum(lambda zb: g(a, mb + sb * zb) * phi(zb), pts, epsrel=epsrel)
 
-    outer_pts = [-ZMAX, 0.0, ZMAX]
+    outer_pts = _points(-ZMAX, ZMAX, [0.0] + [(b - ma) / sa for b in outer_breaks])
 
     def outer(g):
         return _split_sum(lambda za: inner(g, za) * phi(za), outer_pts, epsrel=epsrel)
@@ -339,13 +347,28 @@ def errors(mean, var, ref):
     return de, dv, rv
 
 
-def check(mean, var, ref, tol=EXACT, where=""):
-    """None if within tolerance, else a message."""
+def check(mean, var, ref, tol=EXACT, where="", extra=(0.0, 0.0)):
+    """None if within tolerance, else a message. `extra` adds (E, Var) absolute tolerance
+    (the input-precision term, see `input_conditioning`)."""
     de, dv, _ = errors(mean, var, ref)
     msgs = []
-    if not (de <= tol.e_tol(ref)):
-        msgs.append(f"E: shd {float(mean)!r} ref {ref.E!r} |err| {de:.3g} > tol {tol.e_tol(ref):.3g}")
-    if not (dv <= tol.v_tol(ref)):
-        msgs.append(f"Var: shd {float(var)!r} ref {ref.Var!r} |err| {dv:.3g} > tol "
-                    f"{tol.v_tol(ref):.3g}")
+    te, tv = tol.e_tol(ref) + extra[0], tol.v_tol(ref) + extra[1]
+    if not (de <= te):
+        msgs.append(f"E: shd {float(mean)!r} ref {ref.E!r} |err| {de:.3g} > tol {te:.3g}")
+    if not (dv <= tv):
+        msgs.append(f"Var: shd {float(var)!r} ref {ref.Var!r} |err| {dv:.3g} > tol {tv:.3g}")
     return f"{where}: " + "; ".join(msgs) if msgs else None
+
+
+def input_conditioning(ref_fn, mu, sigma):
+    """(2 ulp(mu) |dE/dmu|, 2 ulp(mu) |dVar/dmu|): what rounding mu by one ulp (as any rule
+    must, e.g. forming mu/c) can change. Central differences of the reference, step sigma/64;
+    only computed where ulp(mu)/sigma is large enough to matter (SMOOTHING §10, large |mu|)."""
+    u = math.ulp(mu) if mu != 0 else 0.0
+    if u / sigma <= 1e-11:
+        return 0.0, 0.0
+    d = max(sigma / 64.0, 8.0 * u)
+    hi, lo = ref_fn(mu + d), ref_fn(mu - d)
+    de = 2.0 * u * abs(hi.E - lo.E) / (2.0 * d)
+    dv = 2.0 * u * abs(hi.Var - lo.Var) / (2.0 * d)
+    return (de if math.isfinite(de) else 0.0), (dv if math.isfinite(dv) else 0.0)

@@ -1,0 +1,99 @@
+"""build: C source → shared library with gcc, cached by content hash.
+
+Flags are a fixed list (no shell): ISO C11, -O2, -fPIC -shared, -ffp-contract=off (so gcc
+does not fuse a*b+c and C keeps matching numpy), OpenMP, and never -ffast-math (it folds
+isnan to false and reorders arithmetic). The cache key hashes the source, prelude.h, the
+flags, the compiler's version and BUILD_VERSION. Libraries are written to a temporary name
+and renamed into place, so parallel builders need no locks, and a path is never rewritten
+once loaded (dlopen caches by path).
+
+Environment: SHD_CACHE_DIR moves the cache (default ~/.cache/shd); SHD_NO_CACHE=1 builds
+into a fresh temporary directory every time; SHD_FORBID_COMPILE=1 makes any compile raise
+(the tests use it to prove a cache hit compiles nothing).
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from functools import lru_cache
+from pathlib import Path
+
+BUILD_VERSION = 1
+PRELUDE = Path(__file__).with_name("prelude.h")
+CC = os.environ.get("SHD_CC", "gcc")
+FLAGS = ("-std=c11", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fopenmp",
+         "-fvisibility=hidden")
+LIBS = ("-lm",)
+
+
+class BuildError(Exception):
+    """gcc failed: carries its stderr and where the .c file was kept."""
+
+    def __init__(self, message: str, stderr: str = "", source_path: Path | None = None):
+        super().__init__(message)
+        self.stderr = stderr
+        self.source_path = source_path
+
+    def __str__(self) -> str:
+        text = super().__str__()
+        if self.source_path:
+            text += f" (source kept at {self.source_path})"
+        if self.stderr:
+            text += "\n" + self.stderr.strip()
+        return text
+
+
+@lru_cache(maxsize=None)
+def compiler_version(cc: str = CC) -> str:
+    try:
+        r = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise BuildError(f"cannot run the C compiler '{cc}': {exc}") from None
+    return r.stdout.splitlines()[0] if r.stdout else cc
+
+
+def cache_dir() -> Path:
+    root = os.environ.get("SHD_CACHE_DIR")
+    return Path(root) if root else Path.home() / ".cache" / "shd"
+
+
+def cache_key(source: str, flags=FLAGS, cc: str = CC) -> str:
+    h = hashlib.sha256()
+    for part in (source, PRELUDE.read_text(), " ".join(flags), compiler_version(cc),
+                 str(BUILD_VERSION)):
+        h.update(part.encode())
+        h.update(b"\0")
+    return h.hexdigest()[:24]
+
+
+def build(source: str, flags=FLAGS, cc: str = CC) -> Path:
+    """Path of a shared library for `source`, compiling only on a cache miss."""
+    key = cache_key(source, flags, cc)
+    if os.environ.get("SHD_NO_CACHE"):
+        out_dir = Path(tempfile.mkdtemp(prefix="shd-build-"))
+    else:
+        out_dir = cache_dir()
+        out_dir.mkdir(parents=True, exist_ok=True)
+    lib = out_dir / f"shd-{key}.so"
+    if lib.exists():
+        return lib
+    if os.environ.get("SHD_FORBID_COMPILE"):
+        raise BuildError(f"compilation forbidden by SHD_FORBID_COMPILE (cache miss {key})")
+    with tempfile.TemporaryDirectory(prefix="shd-cc-", dir=out_dir) as tmp:
+        c_file = Path(tmp) / f"shd-{key}.c"
+        c_file.write_text(source)
+        tmp_lib = Path(tmp) / "out.so"
+        cmd = [cc, *flags, "-I", str(PRELUDE.parent), str(c_file), "-o", str(tmp_lib), *LIBS]
+        try:
+            r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            raise BuildError(f"cannot run the C compiler: {exc}") from None
+        if r.returncode != 0:
+            kept = out_dir / f"failed-{key}.c"
+            shutil.copyfile(c_file, kept)
+            raise BuildError(f"gcc failed with exit code {r.returncode}", r.stderr, kept)
+        os.replace(tmp_lib, lib)  # atomic: a concurrent builder of the same key is harmless
+    return lib

@@ -1,0 +1,227 @@
+"""The C backend against the interpreter, the build cache, and failure isolation."""
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+
+from corpus import PROGRAMS, eval_cases
+from gen import INPUTS, expressions
+from shd_backend_c import build as buildmod
+from shd_backend_c.build import BuildError, build, cache_key
+from shd_backend_c.compile import compile_dag, evaluate_c
+from shd_backend_c.emit import emit
+from shd_backend_c.measure import Job, MeasurePool
+from shd_lang.compile import compile_file, compile_source
+from shd_lang.interp import evaluate
+from shd_lang.rules.lower import lower
+from shd_lang.rules.schedule import Schedule
+from shd_lang.types import BOOL
+
+pytestmark = [pytest.mark.gcc,
+              pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")]
+ROOT = Path(__file__).resolve().parent.parent
+GOLDEN = Path(__file__).parent / "golden"
+# The documented tolerance between C and the interpreter: numpy's and libm's transcendental
+# functions may differ in the last ulp and long chains amplify that a little (rtol 1e-11,
+# atol 1e-12). Monte-Carlo variances are E[f^2] - E[f]^2 over samples whose normals may
+# differ by an ulp, so they agree to 1e-10 of the squared scale of the values instead.
+# NaN and infinities must agree exactly.
+RTOL, ATOL = 1e-11, 1e-12
+
+
+def assert_agree(a, b, msg="", mc=False):
+    assert np.array_equal(np.isnan(a), np.isnan(b)), f"NaN mismatch {msg}"
+    finite = np.isfinite(a) & np.isfinite(b)
+    assert np.array_equal(np.isinf(a), np.isinf(b)) and np.array_equal(a[np.isinf(a)], b[np.isinf(b)]), msg
+    atol = ATOL
+    if mc and finite.any():
+        atol = 1e-10 * (1.0 + np.max(np.abs(b[finite])) ** 2)
+    np.testing.assert_allclose(a[finite], b[finite], rtol=RTOL, atol=atol, err_msg=msg)
+
+
+def corpus_points(path):
+    entry, cases = eval_cases(path)
+    dag = compile_file(path, entry)
+    inputs = {d.name: np.array([c.inputs[d.name] * (d.type.lanes if len(c.inputs[d.name]) == 1 else 1)
+                                for c in cases]).T for d in dag.inputs}
+    return dag, inputs, len(cases)
+
+
+def test_prelude_compiles_on_its_own(tmp_path):
+    r = subprocess.run(["gcc", "-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic",
+                        "-fsyntax-only", "-x", "c", str(ROOT / "backend_c" / "prelude.h")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
+@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.stem)
+def test_corpus_plain_c_matches_interpreter(path):
+    dag, inputs, n = corpus_points(path)
+    assert_agree(evaluate_c(dag, inputs, n), evaluate(dag, inputs, n), path.name)
+
+
+SMOOTH_SAMPLE = [p for p in PROGRAMS if p.stem in {
+    "builtins_trig", "builtins_exp_log", "builtins_rounding", "builtins_minmax", "builtins_clamp",
+    "builtins_step_smoothstep", "builtins_mod", "builtins_select", "builtins_geometric",
+    "operators_logic", "early_return", "loops", "example_rings", "builtins_sqrt_pow",
+    "builtins_inverse_trig", "builtins_abs_sign"}]
+
+
+def smoothed_agree(path, rule):
+    dag, inputs, n = corpus_points(path)
+    sigmas = {d.name: 0.05 for d in dag.inputs if d.type != BOOL}
+    sm = lower(dag, Schedule.uniform(rule), sigmas)
+    assert_agree(evaluate_c(sm.dag, inputs, n), evaluate(sm.dag, inputs, n), f"{path.name} {rule}",
+                 mc=rule.startswith("mc"))
+
+
+@pytest.mark.parametrize("rule", ["gaussian", "exact", "dorn", "mc:8"])
+@pytest.mark.parametrize("path", SMOOTH_SAMPLE, ids=lambda p: p.stem)
+def test_smoothed_c_matches_interpreter(path, rule):
+    smoothed_agree(path, rule)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rule", ["gaussian", "gaussian:rho=affine", "exact", "dorn", "box",
+                                  "tent", "truncated", "mc:4", "mc:32"])
+@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.stem)
+def test_every_program_every_rule_c_matches(path, rule):
+    smoothed_agree(path, rule)
+
+
+POINTS = {name: np.linspace(-3.0, 3.0, 25) * (i + 1) + 0.1 * i for i, name in enumerate(INPUTS)}
+
+
+@settings(max_examples=25)
+@given(expressions)
+def test_random_programs_c_matches_interpreter(expr):
+    dag = compile_source(f"float main(float x, float y, float z) {{ return {expr[0]}; }}")
+    assert_agree(evaluate_c(dag, POINTS), evaluate(dag, POINTS), expr[0])
+
+
+@settings(max_examples=10)
+@given(expressions)
+def test_random_programs_smoothed_c_matches_interpreter(expr):
+    dag = compile_source(f"float main(float x, float y, float z) {{ return {expr[0]}; }}")
+    sm = lower(dag, Schedule.uniform("gaussian"), {"x": 0.2, "y": 0.1})
+    assert_agree(evaluate_c(sm.dag, POINTS), evaluate(sm.dag, POINTS), expr[0])
+
+
+def test_threads_do_not_change_results():
+    dag = compile_file(ROOT / "examples" / "rings.shd")
+    sm = lower(dag, Schedule.uniform("mc:8"), {"x": 0.5, "y": 0.5})
+    n = 5000
+    pts = {"x": np.linspace(0, 480, n), "y": np.linspace(0, 320, n), "t": np.full(n, 0.3)}
+    a = evaluate_c(sm.dag, pts, threads=1)
+    assert np.array_equal(a, evaluate_c(sm.dag, pts, threads=2))
+
+
+def test_uniforms_are_hoisted_out_of_the_point_loop():
+    dag = compile_source("float main(float x, float t) { return x * sin(t * 3.0); }")
+    source, layout = emit(dag, varying=["x"])
+    loop_start = source.index("for (int64_t i = 0")
+    assert source.index("sin(") < loop_start and layout.uniform == (("t", 0),)
+    prog = compile_dag(dag, varying=["x"])
+    out = prog.run(np.array([[1.0, 2.0]]), np.array([0.5]))
+    assert out[0].tolist() == evaluate(dag, {"x": [1.0, 2.0], "t": 0.5})[0].tolist()
+
+
+def test_emitted_text_is_deterministic_and_ignores_whitespace_edits():
+    src = "float main(float x) { return fract(x * 3.0) + sin(x); }"
+    a = emit(lower(compile_source(src, "p.shd"), Schedule.uniform("gaussian"), {"x": 0.1}).dag)[0]
+    b = emit(lower(compile_source(src, "p.shd"), Schedule.uniform("gaussian"), {"x": 0.1}).dag)[0]
+    c = emit(lower(compile_source(src.replace(" ", "  "), "p.shd"), Schedule.uniform("gaussian"),
+                   {"x": 0.1}).dag)[0]
+    strip = lambda t: "\n".join(l for l in t.splitlines() if not l.startswith("#line"))  # noqa: E731
+    assert a == b and strip(a) == strip(c)
+    assert '#line 1 "p.shd"' in a
+
+
+@pytest.mark.parametrize("name,src,rule", [
+    ("plain_rings", (ROOT / "examples" / "rings.shd").read_text(), None),
+    ("mc_fract", "float main(float x) { return fract(x * 4.0) * x; }", "mc:4"),
+])
+def test_golden_emitted_c(name, src, rule):
+    dag = compile_source(src, f"{name}.shd")
+    if rule:
+        dag = lower(dag, Schedule.uniform(rule), {"x": 0.5}).dag
+    text = emit(dag)[0]
+    golden = GOLDEN / f"{name}.c"
+    if os.environ.get("SHD_UPDATE_GOLDEN"):
+        golden.parent.mkdir(exist_ok=True)
+        golden.write_text(text)
+    assert golden.exists(), "run with SHD_UPDATE_GOLDEN=1 to create the golden file"
+    assert text == golden.read_text(), "emitted C changed: review, then SHD_UPDATE_GOLDEN=1"
+
+
+def test_second_build_compiles_nothing(monkeypatch):
+    source = emit(compile_source("float main(float x) { return x * 41.5; }"))[0]
+    lib = build(source)
+    monkeypatch.setenv("SHD_FORBID_COMPILE", "1")
+    assert build(source) == lib
+    with pytest.raises(BuildError, match="compilation forbidden"):
+        build(source + "\n/* changed */\n")
+
+
+def test_cache_key_covers_flags_and_source():
+    source = "int x;"
+    assert cache_key(source) != cache_key(source, buildmod.FLAGS + ("-g",))
+    assert cache_key(source) != cache_key(source + " ")
+    assert cache_key(source) == cache_key(source)
+
+
+def test_parallel_builds_of_one_source(tmp_path):
+    code = ("import sys; from shd_backend_c.build import build; "
+            "print(build(open(sys.argv[1]).read()))")
+    src = tmp_path / "prog.c"
+    src.write_text(emit(compile_source("float main(float x) { return x * 7.25 + 1.0; }"))[0])
+    env = dict(os.environ, SHD_CACHE_DIR=str(tmp_path / "cache"))
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(src)], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert all(p.returncode == 0 for p in procs), outs
+    assert outs[0][0] == outs[1][0] and Path(outs[0][0].strip()).exists()
+
+
+def test_build_error_shows_stderr_and_keeps_source():
+    with pytest.raises(BuildError) as info:
+        build("this is not C;\n")
+    assert "error" in info.value.stderr and info.value.source_path.exists()
+    assert str(info.value.source_path) in str(info.value)
+
+
+def test_crash_and_hang_are_failed_measurements_and_the_next_one_works():
+    dag = compile_source("float main(float x) { return sin(x) * 2.0; }")
+    varying = np.linspace(0.0, 1.0, 1000)[None, :]
+    with MeasurePool(timeout=20) as pool:
+        results = {}
+        for inject in (None, "segv", "hang", None):
+            source, layout = emit(dag, inject=inject)
+            job = Job(str(build(source)), layout, varying, np.zeros(0), repeats=3, want_outputs=True)
+            results.setdefault(inject, []).append(pool.measure(job, timeout=3 if inject else 60))
+    ok_first, ok_last = results[None]
+    assert ok_first.ok and ok_last.ok and ok_last.seconds_per_point > 0
+    np.testing.assert_array_equal(ok_last.outputs[0], 2.0 * np.sin(varying[0]))
+    assert not results["segv"][0].ok and "SIGSEGV" in results["segv"][0].reason
+    assert not results["hang"][0].ok and "timed out" in results["hang"][0].reason
+
+
+def test_cli_backend_c_matches_interp(capsys, tmp_path):
+    from shd_cli import main
+
+    args = ["eval", str(ROOT / "examples" / "rings.shd"), "-i", "x=100:0.5", "-i", "y=20.5:0.5",
+            "-i", "t=0", "--json"]
+    assert main(args) == 0
+    interp = capsys.readouterr().out
+    assert main(args + ["--backend", "c"]) == 0
+    assert capsys.readouterr().out == interp
+    out = tmp_path / "r.c"
+    assert main(["emit-c", str(ROOT / "examples" / "rings.shd"), "--sigma", "x=0.5",
+                 "--varying", "x,y", "-o", str(out)]) == 0
+    assert "SHD_EXPORT int shd_eval(" in out.read_text()
