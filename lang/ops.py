@@ -76,7 +76,7 @@ def _mod(x, y):
 
 
 def _erfc(x):
-    return np.frompyfunc(math.erfc, 1, 1)(x).astype(np.float64)
+    return np.asarray(np.frompyfunc(math.erfc, 1, 1)(x), dtype=np.float64)
 
 
 LN2 = math.log(2.0)
