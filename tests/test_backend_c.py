@@ -104,12 +104,14 @@ def test_random_programs_c_matches_interpreter(expr):
     assert_agree(evaluate_c(dag, POINTS), evaluate(dag, POINTS), expr[0])
 
 
-@settings(max_examples=10)
-@given(expressions)
-def test_random_programs_smoothed_c_matches_interpreter(expr):
+@pytest.mark.parametrize("rule", ["gaussian", "exact", "dorn", "mc:4"])
+@settings(max_examples=8)
+@given(expr=expressions)
+def test_random_programs_smoothed_c_matches_interpreter(rule, expr):
     dag = compile_source(f"float main(float x, float y, float z) {{ return {expr[0]}; }}")
-    sm = lower(dag, Schedule.uniform("gaussian"), {"x": 0.2, "y": 0.1})
-    assert_agree(evaluate_c(sm.dag, POINTS), evaluate(sm.dag, POINTS), expr[0])
+    sm = lower(dag, Schedule.uniform(rule), {"x": 0.2, "y": 0.1})
+    assert_agree(evaluate_c(sm.dag, POINTS), evaluate(sm.dag, POINTS), f"{rule}: {expr[0]}",
+                 mc=rule.startswith("mc"))
 
 
 def test_threads_do_not_change_results():

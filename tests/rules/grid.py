@@ -447,6 +447,17 @@ class Point:
     msg: str | None
 
 
+_REF: dict = {}
+
+
+def reference(case: Case, mu: float, sigma: float) -> Moments:
+    """case.ref, memoised (the rules of a case share its reference)."""
+    key = (id(case), mu, sigma)
+    if key not in _REF:
+        _REF[key] = case.ref(mu, sigma)
+    return _REF[key]
+
+
 def run_case(case: Case, rule: str, sigma: float, mus=None) -> list[Point]:
     """shd vs the reference at every mean of the case, for one sigma."""
     from quad import check, input_conditioning, shd1
@@ -455,7 +466,7 @@ def run_case(case: Case, rule: str, sigma: float, mus=None) -> list[Point]:
     means, vars_ = shd1(case.expr, rule, sigma, list(mus))
     out = []
     for mu, m, v in zip(mus, means, vars_):
-        ref = case.ref(mu, sigma)
+        ref = reference(case, mu, sigma)
         where = f"{case.expr} [{rule}] mu={mu!r} sigma={sigma!r}"
         if not (math.isfinite(ref.E) and math.isfinite(ref.Var)):
             # the plain value outside a domain (NaN, +-inf, Var 0), or a moment past the

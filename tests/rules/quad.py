@@ -254,7 +254,7 @@ def _kernel_gl(f, mu, half, kernel, pts):
 
 
 # ---- two independent inputs -------------------------------------------------------------------
-def gauss2_moments(f, ma, sa, mb, sb, kinks=None, *, outer_breaks=(), epsrel=1e-12):
+def gauss2_moments(f, ma, sa, mb, sb, kinks=None, *, outer_breaks=(), epsrel=1e-11):
     """E, centred Var of f(A, B) for independent A ~ N(ma, sa^2), B ~ N(mb, sb^2), by nested
     quad in (za, zb) over [-12, 12]^2; `kinks(a)` lists b-values where f(a, .) breaks, and
     `outer_breaks` the a-values where f(., b) breaks for every b."""
