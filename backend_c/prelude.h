@@ -48,4 +48,87 @@ static inline double shd_normal(uint64_t stream, uint64_t point, uint64_t sample
     return sqrt(-2.0 * log(u1)) * cos(2.0 * 3.141592653589793 * u2);
 }
 
+/* Gabor noise: the same routine as lang/gabor.py (BENCHMARK.md §7.1.1). mode 0: the noise,
+ * 1: d/du, 2: d/dv, 3: the noise filtered by N(0, diag(vu, vv)). */
+#define SHD_GABOR_K 1.0
+#define SHD_GABOR_A 0.05
+#define SHD_GABOR_F0 0.05
+#define SHD_GABOR_PERIOD 256.0
+
+static inline uint64_t shd_lcg(uint64_t s) {
+    uint64_t n = (s * UINT64_C(3039177861)) & UINT64_C(0xFFFFFFFF);
+    return n == s ? ((n + 1) & UINT64_C(0xFFFFFFFF)) : n;
+}
+
+static inline double shd_pymod(double a, double b) {
+    double r = fmod(a, b);
+    if (r != 0.0 && ((b < 0.0) != (r < 0.0))) r += b;
+    return r;
+}
+
+static inline double shd_gabor_eval(double u, double v, double vu, double vv, int mode) {
+    const double pi = 3.141592653589793;
+    const double radius = sqrt(-log(0.05) / pi) / SHD_GABOR_A;
+    const double mean_count = 64.0 / pi;
+    const double exp_neg_mean = exp(-mean_count);
+    const double v0 = (64.0 * SHD_GABOR_A * SHD_GABOR_A / (3.0 * -log(0.05))) *
+                      (SHD_GABOR_K * SHD_GABOR_K / (4.0 * SHD_GABOR_A * SHD_GABOR_A)) *
+                      (1.0 + exp(-2.0 * pi * SHD_GABOR_F0 * SHD_GABOR_F0 /
+                                 (SHD_GABOR_A * SHD_GABOR_A)));
+    const double norm = 1.0 / (3.0 * sqrt(v0));
+    const double sg2 = 1.0 / (2.0 * pi * SHD_GABOR_A * SHD_GABOR_A);
+    double x = u / radius, y = v / radius;
+    double ci = floor(x), cj = floor(y);
+    double fx = x - ci, fy = y - cj;
+    if (!(isfinite(fx) && isfinite(fy))) return 0.0;
+    vu = shd_max(vu, 0.0);
+    vv = shd_max(vv, 0.0);
+    double ex = sg2 + vu, ey = sg2 + vv;
+    double total = 0.0;
+    for (int di = -1; di <= 1; ++di) {
+        for (int dj = -1; dj <= 1; ++dj) {
+            double sx = shd_pymod(ci + di, SHD_GABOR_PERIOD);
+            double sy = shd_pymod(cj + dj, SHD_GABOR_PERIOD);
+            uint64_t state = (uint64_t)(sy * SHD_GABOR_PERIOD + sx);
+            state = shd_lcg(state);
+            double tau = (double)state / 4294967295.0;
+            int count = 0;
+            while (tau > exp_neg_mean) {
+                ++count;
+                state = shd_lcg(state);
+                tau *= (double)state / 4294967295.0;
+            }
+            for (int j = 0; j < count; ++j) {
+                state = shd_lcg(state); double xi_x = (double)state / 4294967295.0;
+                state = shd_lcg(state); double xi_y = (double)state / 4294967295.0;
+                state = shd_lcg(state); double w = 2.0 * ((double)state / 4294967295.0) - 1.0;
+                state = shd_lcg(state); double om = 2.0 * pi * ((double)state / 4294967295.0);
+                double cx = fx - di - xi_x, cy = fy - dj - xi_y;
+                if (!(cx * cx + cy * cy < 1.0)) continue;
+                double dx = radius * cx, dy = radius * cy;
+                double c = cos(om), s = sin(om);
+                if (mode == 3) {
+                    double kx = 2.0 * pi * SHD_GABOR_F0 * c, ky = 2.0 * pi * SHD_GABOR_F0 * s;
+                    double scale = SHD_GABOR_K * sg2 / sqrt(ex * ey);
+                    double damp = exp(-0.5 * (kx * kx * sg2 * vu / ex + ky * ky * sg2 * vv / ey));
+                    double env = exp(-0.5 * (dx * dx / ex + dy * dy / ey));
+                    double wave = cos(sg2 / ex * kx * dx + sg2 / ey * ky * dy);
+                    total += w * (scale * damp * env * wave);
+                    continue;
+                }
+                double phase = 2.0 * pi * SHD_GABOR_F0 * (dx * c + dy * s);
+                double env = SHD_GABOR_K * exp(-pi * SHD_GABOR_A * SHD_GABOR_A * (dx * dx + dy * dy));
+                if (mode == 0) {
+                    total += w * (env * cos(phase));
+                } else {
+                    double d = mode == 1 ? dx : dy, k = mode == 1 ? c : s;
+                    total += w * (env * (-2.0 * pi * SHD_GABOR_A * SHD_GABOR_A * d * cos(phase)
+                                         - 2.0 * pi * SHD_GABOR_F0 * k * sin(phase)));
+                }
+            }
+        }
+    }
+    return total * norm;
+}
+
 #endif

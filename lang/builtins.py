@@ -25,7 +25,7 @@ Handler = Callable[[Ctx, list[Value], list[Span], Span], Value]
 
 _UNARY = ["sin", "cos", "tan", "asin", "acos", "exp", "exp2", "log", "log2", "sqrt",
           "inversesqrt", "abs", "sign", "floor", "ceil", "fract"]
-_BINARY = ["pow", "mod", "min", "max", "hmin", "hmax", "step"]
+_BINARY = ["pow", "mod", "min", "max", "hmin", "hmax", "step", "gabor"]
 _TERNARY = ["clamp", "smoothstep"]
 
 

@@ -199,7 +199,19 @@ _ROWS: list[Op] = [
        d=lambda i, a, o: 0.0 if i == 0 else _sel(a[0], 1.0 if i == 1 else 0.0,
                                                  0.0 if i == 1 else 1.0),
        c="({0} != 0.0 ? {1} : {2})"),
+    Op("gabor", ("f", "f"), "f", lambda u, v: _gabor().gabor(u, v),
+       "Gabor noise gabor(u, v) (BENCHMARK.md §7.1.1): sd about 1/3",
+       d=lambda i, a, o: a[0].ap("gabor_du" if i == 0 else "gabor_dv", a[1]),
+       c="shd_gabor_eval({0}, {1}, 0.0, 0.0, 0)"),
     # Internal ops: rules build smoothed programs out of these; no language builtin is one.
+    Op("gabor_du", ("f", "f"), "f", lambda u, v: _gabor().gabor_d(u, v, 0), "d gabor / du",
+       internal=True, d=lambda i, a, o: 0.0, c="shd_gabor_eval({0}, {1}, 0.0, 0.0, 1)"),
+    Op("gabor_dv", ("f", "f"), "f", lambda u, v: _gabor().gabor_d(u, v, 1), "d gabor / dv",
+       internal=True, d=lambda i, a, o: 0.0, c="shd_gabor_eval({0}, {1}, 0.0, 0.0, 2)"),
+    Op("gabor_filtered", ("f", "f", "f", "f"), "f",
+       lambda mu, mv, vu, vv: _gabor().gabor_filtered(mu, mv, vu, vv),
+       "Gabor noise filtered by N(0, diag(vu, vv)) at (mu, mv)", internal=True,
+       d=lambda i, a, o: 0.0, c="shd_gabor_eval({0}, {1}, {2}, {3}, 3)"),
     Op("erfc", ("f",), "f", _erfc, "complementary error function", internal=True,
        d=lambda i, a, o: -_TWO_OVER_SQRT_PI * (-(a[0] * a[0])).ap("exp"),
        c="erfc({0})"),
@@ -213,6 +225,12 @@ _ROWS: list[Op] = [
        internal=True, d=lambda i, a, o: 1.0 / ((1.0 - a[0]) * (1.0 + a[0])),
        c="atanh({0})"),
 ]
+
+
+def _gabor():
+    from . import gabor
+
+    return gabor
 
 
 def _clamp_d(i, a):

@@ -76,7 +76,8 @@ def _load() -> None:
     if _loaded:
         return
     _loaded = True
-    from . import compact, dorn, exact, gaussian_arith, gaussian_piecewise, gaussian_unary  # noqa: F401
+    from . import (compact, dorn, exact, gabor, gaussian_arith, gaussian_piecewise,  # noqa: F401
+                   gaussian_unary)
     for op in LANGUAGE_OPS:
         RULES[(op, "mc")] = RuleDef("mc", op, None, "Monte Carlo on n samples of the group's "
                                     "inputs", {"n": MC_SIZES}, guarded=False)
