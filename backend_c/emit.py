@@ -153,24 +153,33 @@ class _Emitter:
         return [f"const double {v} = {self.expr(node, args)};"]
 
     def mc_block(self, nid: NodeId, node: Node) -> list[str]:
-        key, samples, seed = node.attrs
+        key, samples, seed, flags = node.attrs
         body = self.dag.regions[key]
         g = self.name(nid)
         self._body = body
         bindex = {b: k for k, b in enumerate(body.nodes)}
         prefix = f"{g}_b"
-        pairs = (len(node.args) - 1) // 2
         point = self.name(node.args[-1])
         lines = []
         for k in range(len(body.outputs)):
             lines.append(f"double {g}_sum{k} = 0.0, {g}_sq{k} = 0.0;")
+        sampled = []
+        k = 0
+        for j, flag in enumerate(flags):
+            mean = self.name(node.args[k])
+            if flag == "r":
+                sd = f"{g}_sd{j}"
+                lines.append(f"const double {sd} = sqrt(shd_max({self.name(node.args[k + 1])}, 0.0));")
+                stream = stream_key(key, j, seed)
+                sampled.append(f"  const double {g}_in{j} = {mean} + {sd} * shd_normal("
+                               f"UINT64_C({stream}), (uint64_t){point}, (uint64_t)s, "
+                               f"(uint64_t){samples});")
+                k += 2
+            else:
+                lines.append(f"const double {g}_in{j} = {mean};")
+                k += 1
         lines.append(f"for (int64_t s = 0; s < {samples}; ++s) {{")
-        for j in range(pairs):
-            mean, var = (self.name(node.args[2 * j]), self.name(node.args[2 * j + 1]))
-            stream = stream_key(key, j, seed)
-            lines.append(f"  const double {g}_in{j} = {mean} + sqrt(shd_max({var}, 0.0)) * "
-                         f"shd_normal(UINT64_C({stream}), (uint64_t){point}, (uint64_t)s, "
-                         f"(uint64_t){samples});")
+        lines += sampled
         for bid, bnode in body.nodes.items():
             if bnode.op == "const":
                 continue

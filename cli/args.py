@@ -96,18 +96,50 @@ def build_parser() -> argparse.ArgumentParser:
                         "markdown table generated from the rule registry).")
     ru.set_defaults(handler=commands.cmd_rules)
 
-    r = sub.add_parser("render", help="render an image from a pixel shader",
-                       description="Render FILE's entry function over an image. The entry takes "
-                       "the pixel position as 'float x, float y' (pixel centres, x to the right, "
-                       "y downward) and may take 'float t' (time); it returns a float (grey) or "
-                       "a vec3 (RGB) of display-encoded values. PNG is 8-bit with values clamped "
-                       "to [0, 1]; EXR is float.")
+    r = sub.add_parser("render", help="render an image of a shader in a scene (or a pixel shader)",
+                       description="Render FILE. With --scene, FILE is a shader defining "
+                       "'shade' (see README: scenes), bound to a geometry and a parallax "
+                       "mapping; without it, FILE's entry takes 'float x, float y' (pixel "
+                       "centres, y downward) and optionally 'float t'. By default the plain "
+                       "program is rendered (one sample per pixel); --rule/--schedule render "
+                       "the smoothed program, --supersample N the N-sample Gaussian "
+                       "supersampling baseline (sigma 0.5 px), --ground-truth the reference "
+                       "(cached on disk). PNG is 8-bit with values clamped to [0, 1]; EXR is "
+                       "float. The time printed excludes compiling and file I/O.",
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       epilog="example:\n  shd render examples/checkerboard.shd --scene plane "
+                       "--parallax ripples --rule gaussian -o out/checker.png")
     r.add_argument("file", metavar="FILE.shd")
     r.add_argument("-o", "--output", required=True, metavar="OUT.png|OUT.exr",
                    help="image to write (written atomically: a failed render leaves it as it was)")
-    r.add_argument("--entry", metavar="NAME", default="main", help="entry function (default: main)")
+    r.add_argument("--scene", choices=("plane", "sphere", "saddle"),
+                   help="geometry to put the shader on")
+    r.add_argument("--parallax", default="none", choices=("none", "bumps", "ripples"),
+                   help="parallax mapping (default: none; needs --scene)")
+    r.add_argument("--camera-path", type=int, default=1, choices=(1, 2),
+                   help="camera path (default: 1)")
+    r.add_argument("--entry", metavar="NAME", default="main",
+                   help="entry function of a pixel shader (default: main)")
     r.add_argument("--size", default="480x320", metavar="WxH", help="image size (default: 480x320)")
     r.add_argument("--time", type=float, default=0.0, metavar="T",
-                   help="value of the 't' parameter, if the shader has one (default: 0)")
+                   help="time t, a per-frame uniform (default: 0)")
+    r.add_argument("--rule", metavar="RULE", help="smooth with one rule everywhere")
+    r.add_argument("--schedule", metavar="FILE.json", help="smooth with a saved schedule")
+    r.add_argument("--supersample", type=int, metavar="N", help="N-sample supersampling baseline")
+    r.add_argument("--ground-truth", action="store_true",
+                   help="render the ground truth (cached by program, frame, size and samples)")
+    r.add_argument("--samples", type=int, default=1000,
+                   help="samples per pixel of the ground truth (default: 1000)")
+    r.add_argument("--backend", choices=("c", "interp"), default="c",
+                   help="c (default) or the slow numpy interpreter")
+    r.add_argument("--threads", type=int, default=1, help="threads for the C backend (default: 1)")
     r.set_defaults(handler=render.cmd_render)
+
+    cm = sub.add_parser("compare", help="RMSE between two images (and a heat map)",
+                        description="Print the RMSE between IMAGE and REFERENCE after clamping "
+                        "both to [0, 1] (the paper's error); NaN counts as 0 and is reported.")
+    cm.add_argument("image")
+    cm.add_argument("reference")
+    cm.add_argument("--heatmap", metavar="OUT.png", help="write a per-pixel error heat map")
+    cm.set_defaults(handler=render.cmd_compare)
     return p

@@ -1,8 +1,7 @@
-"""`shd render`: evaluate a pixel shader over an image and write it with OpenImageIO."""
+"""`shd render` and `shd compare`."""
 from __future__ import annotations
 
 import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -10,8 +9,13 @@ import numpy as np
 
 from shd_lang.compile import compile_file
 from shd_lang.diagnostics import InputError
-from shd_lang.interp import evaluate
+from shd_lang.scene import Scene, compile_scene
 from shd_lang.types import FLOAT, VEC3
+from shd_render.errors import heat_map, rmse
+from shd_render.frame import (STREAM_SS, Frame, render, smoothed_program, stream_seed,
+                              supersampled_program)
+from shd_render.images import SUFFIXES, read_image, write_image
+from shd_render.truth import ground_truth
 
 from .errors import UsageError
 
@@ -27,75 +31,79 @@ def parse_size(text: str) -> tuple[int, int]:
     return width, height
 
 
-def pixel_inputs(width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
-    """Pixel centres (i + 1/2, j + 1/2), row-major from the top-left pixel."""
-    jj, ii = np.mgrid[0:height, 0:width]
-    return (ii.ravel() + 0.5).astype(np.float64), (jj.ravel() + 0.5).astype(np.float64)
-
-
-def write_image(path: Path, rgb: np.ndarray) -> None:
-    """Write an (H, W, 3) float image: PNG as clamped 8-bit, EXR as float. Atomic."""
-    try:
-        import OpenImageIO as oiio
-    except ImportError:
-        raise InputError("writing images needs OpenImageIO: pip install 'shd-smooth[images]'") from None
-    suffix = path.suffix.lower()
-    if suffix not in (".png", ".exr"):
-        raise UsageError(f"-o '{path}': the image must end in .png or .exr")
-    if suffix == ".png":
-        data = np.round(np.clip(np.nan_to_num(rgb, nan=0.0), 0.0, 1.0) * 255.0).astype(np.uint8)
-        fmt = oiio.UINT8
-    else:
-        data = rgb.astype(np.float32)
-        fmt = oiio.FLOAT
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".shd-", suffix=suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        out = oiio.ImageOutput.create(tmp)
-        spec = oiio.ImageSpec(data.shape[1], data.shape[0], 3, fmt)
-        data = np.ascontiguousarray(data)
-        if out is None or not out.open(tmp, spec) or not out.write_image(data) or not out.close():
-            raise InputError(f"cannot write '{path}': {oiio.geterror() or 'unknown error'}")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
-def render_image(dag, width: int, height: int, t: float) -> np.ndarray:
+def _pixel_program(args):
+    """A pixel shader without a scene: main(float x, float y[, float t])."""
+    dag = compile_file(args.file, args.entry)
     names = {d.name for d in dag.inputs}
     if not {"x", "y"} <= names or names - {"x", "y", "t"}:
-        raise InputError(f"'{dag.entry}' must take float x, float y and optionally float t; "
-                         f"it takes {', '.join(sorted(names)) or 'nothing'}")
+        raise InputError(f"'{dag.entry}' must take float x, float y and optionally float t "
+                         f"(or use --scene with a shader that defines 'shade'); it takes "
+                         f"{', '.join(sorted(names)) or 'nothing'}")
     for d in dag.inputs:
         if d.type != FLOAT:
             raise InputError(f"parameter '{d.name}' of '{dag.entry}' must be a float, not {d.type}")
     if dag.out_type not in (FLOAT, VEC3):
         raise InputError(f"'{dag.entry}' must return float or vec3 to render, not {dag.out_type}")
-    x, y = pixel_inputs(width, height)
-    inputs = {"x": x, "y": y}
-    if "t" in names:
-        inputs["t"] = np.full_like(x, t)
-    lanes = evaluate(dag, inputs)
-    if lanes.shape[0] == 1:
-        lanes = np.repeat(lanes, 3, axis=0)
-    return lanes.T.reshape(height, width, 3)
+    return dag
 
 
 def cmd_render(args) -> int:
+    from .commands import schedule_from_args
+
     width, height = parse_size(args.size)
     out = Path(args.output)
-    if out.suffix.lower() not in (".png", ".exr"):
+    if out.suffix.lower() not in SUFFIXES:
         raise UsageError(f"-o '{out}': the image must end in .png or .exr")
-    dag = compile_file(args.file, args.entry)
-    start = time.perf_counter()
-    rgb = render_image(dag, width, height, args.time)
-    seconds = time.perf_counter() - start
-    write_image(out, rgb)
-    nan = int(np.isnan(rgb).any(axis=2).sum())
+    modes = [m for m in ("rule", "schedule", "supersample", "ground_truth") if getattr(args, m)]
+    if len(modes) > 1:
+        raise UsageError("choose one of --rule, --schedule, --supersample, --ground-truth")
+    if args.supersample is not None and not 1 <= args.supersample <= 4096:
+        raise UsageError("--supersample needs 1 to 4096 samples")
+    if args.samples < 1:
+        raise UsageError("--samples must be positive")
+    if args.threads < 1:
+        raise UsageError("--threads must be positive")
+    if args.scene:
+        dag = compile_scene(args.file, Scene(args.scene, args.parallax))
+    else:
+        if args.parallax != "none":
+            raise UsageError("--parallax needs --scene")
+        dag = _pixel_program(args)
+    frame = Frame(width, height, args.time, args.camera_path)
+    what = "plain"
+    if args.ground_truth:
+        image, seconds, cached = ground_truth(dag, frame, args.samples, args.backend, args.threads)
+        what = f"ground truth, {args.samples} samples" + (" (cached)" if cached else "")
+    else:
+        program = dag
+        schedule = schedule_from_args(args)
+        if schedule is not None:
+            program, what = smoothed_program(dag, schedule), f"smoothed: {args.rule or args.schedule}"
+        elif args.supersample:
+            program = supersampled_program(dag, args.supersample, stream_seed(STREAM_SS, frame))
+            what = f"supersampled, {args.supersample} samples"
+        result = render(program, frame, args.backend, args.threads)
+        image, seconds = result.image, result.seconds
+    write_image(out, image)
+    nan = int(np.isnan(image).any(axis=2).sum())
     if nan:
         print(f"warning: {nan} pixels are NaN (written as 0)")
-    print(f"wrote {out} ({width}x{height}) in {seconds * 1e3:.1f} ms "
-          f"({seconds / (width * height) * 1e9:.1f} ns/pixel, interpreter)")
+    print(f"wrote {out} ({width}x{height}, {what}) in {seconds * 1e3:.1f} ms "
+          f"({args.backend}, {args.threads} thread{'s' if args.threads > 1 else ''})")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    a, b = read_image(Path(args.image)), read_image(Path(args.reference))
+    if a.shape != b.shape:
+        raise InputError(f"image sizes differ: {args.image} is {a.shape[1]}x{a.shape[0]}, "
+                         f"{args.reference} is {b.shape[1]}x{b.shape[0]}")
+    err = rmse(a, b)
+    print(f"RMSE {err.rmse:.6f}" + (f" ({err.nan_count} NaN values counted as 0)" if err.nan_count else ""))
+    if args.heatmap:
+        path = Path(args.heatmap)
+        if path.resolve() in (Path(args.image).resolve(), Path(args.reference).resolve()):
+            raise UsageError("--heatmap would overwrite an input image")
+        write_image(path, heat_map(a, b))
+        print(f"wrote {path}")
     return 0

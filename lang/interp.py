@@ -74,15 +74,22 @@ def run_nodes(dag: Dag, bound: dict, n: int) -> dict[str, object]:
 
 def _run_mc(dag: Dag, node, args: list, n: int):
     """A Monte-Carlo group: its body on `samples` draws of each input, per point."""
-    key, samples, seed = node.attrs
+    key, samples, seed, flags = node.attrs
     body = dag.regions[key]
     points = args[-1]
     bound = {}
-    for j in range((len(args) - 1) // 2):
-        mean, var = args[2 * j], args[2 * j + 1]
-        z = normals(stream_key(key, j, seed), points, samples)
-        x = mean[:, None] + np.sqrt(np.maximum(var, 0.0))[:, None] * z
-        bound[("#in", j)] = x.ravel()
+    k = 0
+    for j, flag in enumerate(flags):
+        mean = args[k]
+        if flag == "r":
+            var = args[k + 1]
+            z = normals(stream_key(key, j, seed), points, samples)
+            x = mean[:, None] + np.sqrt(np.maximum(var, 0.0))[:, None] * z
+            bound[("#in", j)] = x.ravel()
+            k += 2
+        else:
+            bound[("#det", j)] = np.repeat(mean, samples)
+            k += 1
     vals = run_nodes(body, bound, n * samples)
     means, variances = [], []
     for o in body.outputs:

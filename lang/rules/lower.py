@@ -38,7 +38,8 @@ class LowerConfig:
     # Representative input values {name: array (lanes, J)} for rho=sampled estimation.
     sample_points: Mapping[str, np.ndarray] | None = None
     samples_per_point: int = 512
-    seed: int = 0
+    seed: int = 0  # Monte-Carlo streams: different seeds give independent samples
+    any_mc_size: bool = False  # allow mc:N for any N >= 1 (ground truth, supersampling)
 
 
 @dataclass
@@ -88,6 +89,10 @@ class Lowerer:
     # ---- choosing a rule -------------------------------------------------------------------
     def resolve(self, nid: NodeId, node: Node) -> tuple[RuleChoice, registry.RuleDef | None]:
         choice, explicit = self.schedule.choice(nid)
+        if choice.name == "mc" and self.config.any_mc_size:
+            n = choice.param("n", "8")
+            if n.isdigit() and int(n) >= 1 and [k for k, _ in choice.params] in ([], ["n"]):
+                return choice, registry.get(node.op, "mc")
         names = [choice.name] if explicit else list(FALLBACK.get(choice.name, (choice.name,)))
         for name in names:
             rdef = registry.get(node.op, name)
@@ -259,16 +264,19 @@ class Lowerer:
         inside = set(members)
         users = {a for nid, node in self.dag.nodes.items() if nid not in inside for a in node.args}
         needed = [nid for nid in members if nid in users or nid in self.dag.outputs]
-        body, externals, key = build_region(self.dag, members, needed)
+        random = {a for a in self.dag.nodes if a in self.stats and self.stats[a].random}
+        body, externals, flags, key = build_region(self.dag, members, needed, random)
         n = int(self.schedule.choice(members[0])[0].param("n", "8"))
         b = self.b
         args = []
-        for a in externals:
+        for a, flag in zip(externals, flags):
             st = self.stats[a]
-            args += [st.mean.id, (st.var if st.var is not None else F(b, b.const(0.0))).id]
+            args.append(st.mean.id)
+            if flag == "r":
+                args.append(st.var.id)
         args.append(b.input("#point", 0))
         self.regions[key] = body
-        gnode = b._intern(Node("mc", tuple(args), "g", (key, n, self.config.seed)), None)
+        gnode = b._intern(Node("mc", tuple(args), "g", (key, n, self.config.seed, flags)), None)
         for k, nid in enumerate(needed):
             mean = b._intern(Node("mc_mean", (gnode,), self.dag.nodes[nid].kind, (k,)), None)
             var = b._intern(Node("mc_var", (gnode,), "f", (k,)), None)

@@ -57,10 +57,12 @@ def mc_groups(dag: Dag, mc_n: dict[NodeId, int]) -> dict[NodeId, int]:
     return {nid: order[g] for nid, g in group.items()}
 
 
-def build_region(dag: Dag, members: list[NodeId], needed: list[NodeId]):
-    """The group's body as a DAG over placeholder inputs ("#in", j).
+def build_region(dag: Dag, members: list[NodeId], needed: list[NodeId], random: set[NodeId]):
+    """The group's body as a DAG over placeholder inputs: ("#in", j) for the j-th random
+    external input (sampled from its mean and variance), ("#det", j) for a deterministic one
+    (used as it is); constants are copied in, so they fold.
 
-    Returns (body, external input ids in order, region key)."""
+    Returns (body, external input ids in order, their random flags, region key)."""
     b = DagBuilder()
     local: dict[NodeId, NodeId] = {}
     externals: list[NodeId] = []
@@ -72,13 +74,18 @@ def build_region(dag: Dag, members: list[NodeId], needed: list[NodeId]):
             if a in inside:
                 args.append(local[a])
                 continue
+            src = dag.nodes[a]
+            if src.op == "const":
+                args.append(b.const(src.value, src.kind))
+                continue
             if a not in externals:
                 externals.append(a)
             j = externals.index(a)
-            args.append(b.input("#in", j, dag.nodes[a].kind))
+            args.append(b.input("#in" if a in random else "#det", j, src.kind))
         local[nid] = b.apply(node.op, args)
     outs = tuple(local[n] for n in needed)
     body = b.finish([], outs, None, "region", None)
-    key = hashlib.blake2b(("|".join(body.nodes) + "->" + ",".join(outs)).encode(),
+    flags = "".join("r" if a in random else "d" for a in externals)
+    key = hashlib.blake2b(("|".join(body.nodes) + "->" + ",".join(outs) + ":" + flags).encode(),
                           digest_size=8).hexdigest()
-    return body, externals, key
+    return body, externals, flags, key

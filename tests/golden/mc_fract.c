@@ -12,24 +12,23 @@ SHD_EXPORT int shd_eval(int64_t n, const double *restrict varying, const double 
   for (int64_t i = 0; i < n; ++i) {
 #line 1 "mc_fract.shd"
     const double n0 = varying[(int64_t)0 * n + i];
-    const double n4 = (double)(point0 + i);
-    double n5_sum0 = 0.0, n5_sq0 = 0.0;
+    const double n2 = (double)(point0 + i);
+    double n3_sum0 = 0.0, n3_sq0 = 0.0;
+    const double n3_sd0 = sqrt(shd_max(0x1.0000000000000p-2, 0.0));
     for (int64_t s = 0; s < 4; ++s) {
-      const double n5_in0 = n0 + sqrt(shd_max(0x1.0000000000000p-2, 0.0)) * shd_normal(UINT64_C(7041103718461154668), (uint64_t)n4, (uint64_t)s, (uint64_t)4);
-      const double n5_in1 = 0x1.0000000000000p+2 + sqrt(shd_max(0x0.0p+0, 0.0)) * shd_normal(UINT64_C(1264764313578086411), (uint64_t)n4, (uint64_t)s, (uint64_t)4);
-      const double n5_b0 = n5_in0;
-      const double n5_b1 = n5_in1;
-      const double n5_b2 = (n5_b0 * n5_b1);
-      const double n5_b3 = shd_fract(n5_b2);
-      const double n5_b4 = (n5_b3 * n5_b0);
-      n5_sum0 += n5_b4; n5_sq0 += n5_b4 * n5_b4;
+      const double n3_in0 = n0 + n3_sd0 * shd_normal(UINT64_C(8483433190333452267), (uint64_t)n2, (uint64_t)s, (uint64_t)4);
+      const double n3_b0 = n3_in0;
+      const double n3_b2 = (n3_b0 * 0x1.0000000000000p+2);
+      const double n3_b3 = shd_fract(n3_b2);
+      const double n3_b4 = (n3_b3 * n3_b0);
+      n3_sum0 += n3_b4; n3_sq0 += n3_b4 * n3_b4;
     }
-    const double n5_mean0 = n5_sum0 / 4.0;
-    const double n5_var0 = shd_max(n5_sq0 / 4.0 - n5_mean0 * n5_mean0, 0.0);
-    const double n6 = n5_mean0;
-    const double n7 = n5_var0;
-      out[(int64_t)0 * n + i] = n6;
-      out[(int64_t)1 * n + i] = n7;
+    const double n3_mean0 = n3_sum0 / 4.0;
+    const double n3_var0 = shd_max(n3_sq0 / 4.0 - n3_mean0 * n3_mean0, 0.0);
+    const double n4 = n3_mean0;
+    const double n5 = n3_var0;
+      out[(int64_t)0 * n + i] = n4;
+      out[(int64_t)1 * n + i] = n5;
   }
   return 0;
 }
