@@ -236,12 +236,69 @@ def _floor2_f2(x):
 
 
 def tent_moments_between(l: F, r: F, f2, f2sq) -> tuple[F, F]:
-    """Tent moments over [l, r] from double antiderivatives: centre (l+r)/2, half-width (r-l)/2."""
+    """Tent moments over [l, r] from double antiderivatives: centre (l+r)/2, half-width (r-l)/2.
+    Loses about 2 log10(1/w) digits: used only where the half-width is large."""
     c, w = 0.5 * (l + r), 0.5 * (r - l)
     w2 = w * w
     e = (f2(r) - 2.0 * f2(c) + f2(l)) / w2
     e2 = (f2sq(r) - 2.0 * f2sq(c) + f2sq(l)) / w2
     return e, fmax(e2 - e * e, 0.0)
+
+
+def _powers(x: F, kmax: int) -> list:
+    out = [x.lift(1.0), x]
+    for _ in range(2, kmax + 1):
+        out.append(out[-1] * x)
+    return out
+
+
+def kernel_moments(kernel: str, s0: F, s1: F, kmax: int) -> list[F]:
+    """J_k = int_{s0}^{s1} s^k K(s) ds, k = 0..kmax, for -1 <= s0 <= s1 <= 1, K the unit box
+    (1/2) or tent (1 - |s|)."""
+    if kernel == "box":
+        p0, p1 = _powers(s0, kmax + 1), _powers(s1, kmax + 1)
+        return [(p1[k + 1] - p0[k + 1]) * (0.5 / (k + 1)) for k in range(kmax + 1)]
+    a0, a1 = fmin(s0, 0.0), fmin(s1, 0.0)  # the part in [-1, 0]: weight 1 + s
+    b0, b1 = fmax(s0, 0.0), fmax(s1, 0.0)  # the part in [0, 1]: weight 1 - s
+    pa0, pa1 = _powers(a0, kmax + 2), _powers(a1, kmax + 2)
+    pb0, pb1 = _powers(b0, kmax + 2), _powers(b1, kmax + 2)
+    out = []
+    for k in range(kmax + 1):
+        neg = (pa1[k + 1] - pa0[k + 1]) * (1.0 / (k + 1)) + (pa1[k + 2] - pa0[k + 2]) * (1.0 / (k + 2))
+        pos = (pb1[k + 1] - pb0[k + 1]) * (1.0 / (k + 1)) - (pb1[k + 2] - pb0[k + 2]) * (1.0 / (k + 2))
+        out.append(neg + pos)
+    return out
+
+
+LOCAL_PIECES = (-2, -1, 0, 1, 2)
+
+
+def local_periodic(centre: F, h: F, kernel: str, is_floor: bool) -> tuple[F, F]:
+    """Kernel moments of fract (or floor) around a centre within about [-1, 2), half-width
+    h <= 1, by the local form of SMOOTHING.md §2.2: per unit piece, exact polynomial kernel
+    moments in s = (x - centre)/h, with no 1/h^2 anywhere (exact down to sigma = 1e-200)."""
+    pieces = []
+    inv = 1.0 / h
+    for n in LOCAL_PIECES:
+        s0 = fmax(fmin((float(n) - centre) * inv, 1.0), -1.0)
+        s1 = fmax(fmin((float(n + 1) - centre) * inv, 1.0), -1.0)
+        pieces.append((n, kernel_moments(kernel, s0, s1, 2)))
+    if is_floor:  # f = n on the piece
+        mean = sum_terms([j[0] * float(n) for n, j in pieces])
+        var = sum_terms([j[0] * ((float(n) - mean) * (float(n) - mean)) for n, j in pieces])
+        return mean, var
+    mean = sum_terms([(centre - float(n)) * j[0] + h * j[1] for n, j in pieces])
+    var = sum_terms([(centre - float(n) - mean) * (centre - float(n) - mean) * j[0]
+                     + 2.0 * (centre - float(n) - mean) * h * j[1] + h * h * j[2]
+                     for n, j in pieces])
+    return mean, var
+
+
+def sum_terms(terms: list[F]) -> F:
+    total = terms[0]
+    for t in terms[1:]:
+        total = total + t
+    return total
 
 
 def periodic_kernel(op: str, mu: F, sigma: F, kernel: str) -> Stat:
@@ -258,6 +315,10 @@ def periodic_kernel(op: str, mu: F, sigma: F, kernel: str) -> Stat:
     else:
         f2, f2sq = (_floor_f2, _floor2_f2) if is_floor else (_fract_f2, _fract2_f2)
         e, var = tent_moments_between(m - h, m + h, f2, f2sq)
+    small = h <= 1.0
+    safe_h = where(small, h, 1.0)
+    e_local, var_local = local_periodic(m, safe_h, kernel, is_floor)
+    e, var = where(small, e_local, e), where(small, fmax(var_local, 0.0), var)
     if is_floor:
         e = e + n0 + (1.0 if op == "ceil" else 0.0)
     return Stat(e, var)
@@ -278,7 +339,8 @@ def truncated_fract(mu: F, sigma: F) -> Stat:
     width = 2.0 * w
     a, b = m - w, m + w
     fa, fb = a.ap("floor"), b.ap("floor")
-    plain = tent_moments_between(a, b, _fract_f2, _fract2_f2)
+    plain = periodic_kernel("fract", m, sigma, "tent")
+    plain = (plain.mean, plain.var)
     p = (fb - a) / width
     alpha = fmax(fmin((width - T1) / (T2 - T1), 1.0), 0.0)
     left_r = alpha * b + (1.0 - alpha) * fb
@@ -286,7 +348,8 @@ def truncated_fract(mu: F, sigma: F) -> Stat:
     keep_left = p >= 0.5
     lo = where(keep_left, a, right_l)
     hi = where(keep_left, left_r, b)
-    cut = tent_moments_between(lo, hi, _fract_f2, _fract2_f2)
+    half = fmax(0.5 * (hi - lo), 1e-300)
+    cut = local_periodic(0.5 * (lo + hi), fmin(half, 1.0), "tent", False)
     use_plain = (width >= T2).ap("or", fa.ap("eq", fb))
     return Stat(where(use_plain, plain[0], cut[0]), where(use_plain, plain[1], cut[1]))
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 
-from ..frag import F, Phi, fmax, phi, sqrt, where
+from ..frag import F, Phi, cos, exp, expm1, fmax, phi, sin, sqrt, where
 from .registry import RHO, rule
 from .stat import NodeCtx, Stat
 
@@ -66,59 +66,74 @@ def add_sub(ctx: NodeCtx) -> Stat:
     return Stat(mean, fmax(var if isinstance(var, F) else ctx.const(var), 0.0))
 
 
-@rule("gaussian", "mul", params=RHO_PARAM, guarded=False)
+def power_of_known(ctx: NodeCtx, operand: str, n: int) -> Stat | None:
+    """Exact moments of f(X)^n for f = exp (any n) and f = sin, cos (n = 2), from X's own
+    moments: e^(nX) and the sin^2/cos^2 rows of SMOOTHING.md §1.3. None if not applicable."""
+    node = ctx.lower.dag.nodes[operand]
+    if node.op not in ("sin", "cos", "exp") or (node.op != "exp" and n != 2):
+        return None
+    x = ctx.lower.stats.get(node.args[0])
+    if x is None or not x.random:
+        return None
+    mu, v = x.mean, x.var
+    if node.op == "exp":
+        return Stat(exp(n * mu + 0.5 * n * n * v),
+                    exp(2.0 * n * mu + 2.0 * n * n * v) * -expm1(-(n * n) * v))
+    sign = -1.0 if node.op == "sin" else 1.0
+    q = -expm1(-4.0 * v)
+    s2 = sin(2.0 * mu)
+    mean = 0.5 + sign * 0.5 * cos(2.0 * mu) * exp(-2.0 * v)
+    return Stat(mean, 0.25 * q * (0.5 * q + exp(-4.0 * v) * s2 * s2))
+
+
+@rule("gaussian", "mul", params=RHO_PARAM)
 def mul(ctx: NodeCtx) -> Stat:
-    """A*B with Cov c (exact for a bivariate Gaussian); A*A uses the square's moments."""
+    """A*B with Cov c (exact for a bivariate Gaussian); A*A uses the square's moments, and
+    the exact sin^2, cos^2 or e^(2X) rows when A is sin, cos or exp of a random X."""
     a, c = ctx.args
     if ctx.node.args[0] == ctx.node.args[1]:
-        return _moments_square(a)
+        known = power_of_known(ctx, ctx.node.args[0], 2)
+        return known if known is not None else _moments_square(a)
     return product(a, c, ctx.cov(0, 1))
 
 
-_RECIP_VAR_SERIES = None
+def reciprocal(ctx: NodeCtx, s: Stat, kernel: str = "box") -> Stat:
+    """1/B by the adaptive compact kernel (half-width min(sqrt(3) sigma, |mu|/2) for the box,
+    min(sqrt(6) sigma, |mu|/2) for the tent): E = (1/mu) sum e_k t^2k, Var = mu^-2 sum
+    v_k t^2k with t = h/mu, the cancellation-free series of SMOOTHING.md §2.2."""
+    from .compact import half_width
+    from .series import horner_t2, power_series
 
-
-def _recip_var_coeffs(terms: int = 28) -> list[float]:
-    """Var of 1/(mu(1 + tU)), U uniform on [-1, 1], as mu^-2 * sum_k c_k t^(2k) (k >= 1)."""
-    from .series import scale_free_series
-
-    return scale_free_series([(-1.0) ** n for n in range(2 * terms + 1)], "box", terms)[1]
-
-
-def reciprocal_box(ctx: NodeCtx, s: Stat) -> Stat:
-    """1/B by the adaptive box (half-width h = min(sqrt(3) sigma, |mu|/2)):
-    E = atanh(h/mu)/h, Var from the cancellation-free series (SMOOTHING.md §2.2)."""
-    global _RECIP_VAR_SERIES
-    if _RECIP_VAR_SERIES is None:
-        _RECIP_VAR_SERIES = _recip_var_coeffs()
     mu = s.mean
-    h = (math.sqrt(3.0) * s.sigma).ap("min", 0.5 * mu.ap("abs"))
-    t = h / mu
+    h = half_width(kernel, s, mu.ap("abs"))
     ok = h > 0.0
-    safe_t = where(ok, t, 0.5)
-    mean = where(ok, safe_t.ap("atanh") / where(ok, h, 1.0), 1.0 / mu)
-    t2 = safe_t * safe_t
-    acc = ctx.const(0.0)
-    for coeff in reversed(_RECIP_VAR_SERIES):
-        acc = (acc + coeff) * t2
-    var = where(ok, acc / (mu * mu), 0.0)
-    return Stat(mean, var)
+    t = where(ok, h / where(mu.ap("ne", 0.0), mu, 1.0), 0.0)
+    t2 = t * t
+    e_c, v_c = power_series(-1.0, kernel)
+    inv = 1.0 / mu
+    mean = inv * horner_t2(t2, list(e_c), 0)
+    var = inv * inv * horner_t2(t2, list(v_c), 1)
+    return Stat(where(ok, mean, inv), where(ok, var, 0.0))
 
 
-@rule("gaussian", "div", params=RHO_PARAM)
-@rule("box", "div", params=RHO_PARAM)
-def div(ctx: NodeCtx) -> Stat:
-    """A/B: a deterministic B scales (mu_a/b, v_a/b^2), exactly; otherwise A * R with R = 1/B
-    by the adaptive box and rho(A, R) = -rho(A, B) (SMOOTHING.md §4, division)."""
-    a, c = ctx.args
-    if not c.random:
-        return Stat(a.mean / c.mean, a.v / (c.mean * c.mean))
-    r = reciprocal_box(ctx, c)
-    if not a.random:
-        return Stat(a.mean * r.mean, a.mean * a.mean * r.var)
-    cov_ab = ctx.cov(0, 1)
-    cov_ar = 0.0 if _is_zero(cov_ab) else -cov_ab * sqrt(r.var) / c.sigma
-    return product(a, r, cov_ar)
+def _division(kernel: str):
+    def div(ctx: NodeCtx) -> Stat:
+        a, c = ctx.args
+        if not c.random:
+            return Stat(a.mean / c.mean, a.v / (c.mean * c.mean))
+        r = reciprocal(ctx, c, kernel)
+        if not a.random:
+            return Stat(a.mean * r.mean, a.mean * a.mean * r.var)
+        cov_ab = ctx.cov(0, 1)
+        cov_ar = 0.0 if _is_zero(cov_ab) else -cov_ab * sqrt(r.var) / c.sigma
+        return product(a, r, cov_ar)
+    div.__doc__ = (f"""A/B: a deterministic B scales (mu_a/b, v_a/b^2), exactly; otherwise A * R
+    with R = 1/B by the adaptive {kernel} and rho(A, R) = -rho(A, B) (SMOOTHING.md §4).""")
+    return div
+
+
+for _name, _kernel in (("gaussian", "box"), ("box", "box"), ("tent", "tent")):
+    rule(_name, "div", params=RHO_PARAM)(_division(_kernel))
 
 
 def _theta(ctx: NodeCtx) -> F:

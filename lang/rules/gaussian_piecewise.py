@@ -132,13 +132,21 @@ MAX_EXACT_POWER = 64
 @rule("gaussian", "pow", params=RHO_PARAM)
 def pow_rule(ctx: NodeCtx) -> Stat:
     """A constant integer exponent 0 <= n <= 64: exact Gaussian moments, with the stable
-    Hermite-chaos Var = sum_k v^k/k! (n!/(n-k)!)^2 E[X^(n-k)]^2 (SMOOTHING.md §1.2).
-    Otherwise pow(x, y) = exp(y log x), with log by the adaptive box (x <= 0 has no smoothing)
-    and exp's exact Gaussian moments: an approximation."""
+    Hermite-chaos Var = sum_k v^k/k! (n!/(n-k)!)^2 E[X^(n-k)]^2 (SMOOTHING.md §1.2); exact
+    rows for exp(X)^n and sin/cos(X)^2. Any other constant exponent has no Gaussian
+    smoothing: the adaptive box power. A random exponent: pow(x, y) = exp(y log x), with log
+    by the adaptive box and exp's Gaussian moments (an approximation)."""
     x, y = ctx.args
     p = ctx.arg_const(1)
     if p is not None and p == int(p) and 0 <= p <= MAX_EXACT_POWER:
-        return _int_power(x, int(p))
+        from .gaussian_arith import power_of_known
+
+        known = power_of_known(ctx, ctx.node.args[0], int(p))
+        return known if known is not None else _int_power(x, int(p))
+    if p is not None:  # no Gaussian smoothing exists: the adaptive box (SMOOTHING.md §1.9)
+        from .compact import box_power
+
+        return box_power(ctx, x, p, "box")
     from .compact import box_log
 
     lg = box_log(ctx, x, "box", natural=True)

@@ -33,11 +33,13 @@ def sin_cos(ctx: NodeCtx) -> Stat:
 
 @rule("gaussian", "exp", "exp2")
 def exp_rule(ctx: NodeCtx) -> Stat:
-    """E[e^X] = e^(mu + v/2), stable Var = e^(2 mu + v) expm1(v). exp2(x) = exp(x ln 2)."""
+    """E[e^X] = e^(mu + v/2), stable Var = e^(2 mu + v) expm1(v), written
+    e^(2 mu + 2 v) (-expm1(-v)) so that an underflow never meets an overflow (0 * inf).
+    exp2(x) = exp(x ln 2)."""
     s = ctx.args[0]
     k = 1.0 if ctx.node.op == "exp" else math.log(2.0)
     mu, v = k * s.mean, (k * k) * s.var
-    return Stat(exp(mu + 0.5 * v), exp(2.0 * mu + v) * expm1(v))
+    return Stat(exp(mu + 0.5 * v), exp(2.0 * mu + 2.0 * v) * -expm1(-v))
 
 
 @rule("gaussian", "abs")

@@ -98,7 +98,7 @@ class Lowerer:
             rdef = registry.get(node.op, name)
             if rdef is None:
                 continue
-            params = {}
+            params = {k: vals[0] for k, vals in rdef.params.items() if k != "n"}
             for k, v in choice.params:
                 if k in rdef.params:
                     if v not in rdef.params[k]:
@@ -278,7 +278,7 @@ class Lowerer:
         self.regions[key] = body
         gnode = b._intern(Node("mc", tuple(args), "g", (key, n, self.config.seed, flags)), None)
         for k, nid in enumerate(needed):
-            mean = b._intern(Node("mc_mean", (gnode,), self.dag.nodes[nid].kind, (k,)), None)
+            mean = b._intern(Node("mc_mean", (gnode,), "f", (k,)), None)  # bools: probabilities
             var = b._intern(Node("mc_var", (gnode,), "f", (k,)), None)
             self.stats[nid] = Stat(F(b, mean), F(b, var))
         self.rules_used["mc"] = self.rules_used.get("mc", 0) + len(members)
@@ -297,6 +297,8 @@ class Lowerer:
                 c = s.var <= TINY_VAR
                 small = c if small is None else small.ap("and", c)
         plain = F(self.b, self.b.apply(node.op, [s.mean.id for s in args]))
+        if self.b.node(plain.id).kind == "b":  # a smoothed bool is a float probability
+            plain = where(plain, 1.0, 0.0)
         return Stat(where(small, plain, out.mean), where(small, 0.0, var))
 
 

@@ -102,11 +102,32 @@ def poly_square(q: list) -> list:
     return out
 
 
+GL_NODES = 24
+
+
+def _poly_at(coeffs: list, anchor, x: F) -> F:
+    """sum_j coeffs[j] (x - anchor)^j by Horner, evaluated directly (no shifted expansion)."""
+    d = _add(x, _mul(-1.0, anchor))
+    acc = coeffs[-1]
+    for a in reversed(coeffs[:-1]):
+        acc = _add(_mul(acc, d), a)
+    return acc if isinstance(acc, F) else x.lift(acc)
+
+
+def _legendre():
+    import numpy as np
+
+    u, w = np.polynomial.legendre.leggauss(GL_NODES)
+    return [float(x) for x in u], [float(x) for x in w]
+
+
 def piece_moments(mu: F, sigma: F, pieces: list) -> tuple[F, F]:
     """E and centred Var of f(X), X ~ N(mu, sigma^2), f a polynomial on each piece.
 
     pieces: (lo, hi, coeffs, anchor): on [lo, hi) (None = infinite),
-    f(x) = sum_j coeffs[j] (x - anchor)^j."""
+    f(x) = sum_j coeffs[j] (x - anchor)^j. A finite piece narrower than sigma is integrated
+    with 24-point Gauss-Legendre instead (the shifted expansion cancels there, SMOOTHING.md
+    §1.6); the density is smooth across it, so that is exact to rounding."""
     prepared = []
     for lo, hi, coeffs, anchor in pieces:
         a = None if lo is None else (lo - mu) / sigma
@@ -115,13 +136,51 @@ def piece_moments(mu: F, sigma: F, pieces: list) -> tuple[F, F]:
         prepared.append((a, b, q))
     kmax = max(2 * (len(q) - 1) for _, _, q in prepared)
     moments = [partial_moments(a, b, kmax) for a, b, _ in prepared]
+    terms = []
+    for (a, b, q), im in zip(prepared, moments):
+        terms.append(sum_poly(q, im))
+    gl = _legendre()
+    narrow = []
+    for (lo, hi, coeffs, anchor), (a, b, _) in zip(pieces, prepared):
+        if lo is None or hi is None or len(coeffs) < 2:
+            narrow.append(None)
+            continue
+        narrow.append((b - a < 1.0, lo, hi, coeffs, anchor))
     mean = 0.0
-    for (a, b, q), im in zip(prepared, moments):
-        for k, qk in enumerate(q):
-            mean = _add(mean, _mul(qk, im[k]))
+    for term, nar in zip(terms, narrow):
+        if nar is not None:
+            is_narrow, lo, hi, coeffs, anchor = nar
+            term = where(is_narrow, _gl_piece(mu, sigma, lo, hi, coeffs, anchor, None, gl), term)
+        mean = _add(mean, term)
     var = 0.0
-    for (a, b, q), im in zip(prepared, moments):
+    for (a, b, q), im, nar in zip(prepared, moments, narrow):
         centred = [_add(q[0], _mul(-1.0, mean))] + q[1:]
-        for k, rk in enumerate(poly_square(centred)):
-            var = _add(var, _mul(rk, im[k]))
+        term = sum_poly(poly_square(centred), im)
+        if nar is not None:
+            is_narrow, lo, hi, coeffs, anchor = nar
+            term = where(is_narrow, _gl_piece(mu, sigma, lo, hi, coeffs, anchor, mean, gl), term)
+        var = _add(var, term)
     return mean, var
+
+
+def sum_poly(q: list, im: list):
+    total = 0.0
+    for k, qk in enumerate(q):
+        total = _add(total, _mul(qk, im[k]))
+    return total
+
+
+def _gl_piece(mu: F, sigma: F, lo: F, hi: F, coeffs, anchor, centre, gl) -> F:
+    """int_lo^hi f(x) phi((x - mu)/sigma)/sigma dx, or of (f - centre)^2 if centre is given."""
+    us, ws = gl
+    half = 0.5 * (hi - lo)
+    mid = 0.5 * (hi + lo)
+    total = None
+    for u, w in zip(us, ws):
+        x = mid + half * u
+        fx = _poly_at(coeffs, anchor, x)
+        if centre is not None:
+            fx = (fx - centre) * (fx - centre)
+        term = fx * phi((x - mu) / sigma) * w
+        total = term if total is None else total + term
+    return total * half / sigma
