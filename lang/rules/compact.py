@@ -161,10 +161,58 @@ def _legendre(n: int, lo: float, hi: float):
     return (lo + hi) / 2 + (hi - lo) / 2 * x, w * (hi - lo) / 2
 
 
+ATAN_BREAKS = [0.0] + [sgn * 2.0 ** k for k in range(-1, 13) for sgn in (-1.0, 1.0)]
+ATAN_NODES = 10
+
+
+def _atan_wide(s: Stat, h: F, kernel: str) -> tuple[F, F]:
+    """atan under a kernel wider than 1/2: its poles at +-i are then close to the support
+    relative to its size, so plain Gauss-Legendre converges slowly. E is exact from the
+    antiderivatives of SMOOTHING.md §2.1; Var is centred composite Gauss-Legendre on panels
+    split where mu + h u crosses 0, +-1/2, +-1, +-2, ..., +-4096 (geometric in |x|, so each
+    panel sees the poles at a fixed relative distance)."""
+    mu = s.mean
+    lo, hi = mu - h, mu + h
+    if kernel == "box":
+        f1 = lambda x: x * x.ap("atan") - 0.5 * (x * x).ap("log1p")  # noqa: E731
+        mean = (f1(hi) - f1(lo)) / (2.0 * h)
+    else:
+        f2 = lambda x: (0.5 * (x * x - 1.0)) * x.ap("atan") + 0.5 * x - 0.5 * x * (x * x).ap("log1p")  # noqa: E731,E501
+        mean = (f2(hi) - 2.0 * f2(mu) + f2(lo)) / (h * h)
+    inv = 1.0 / h
+    cuts = sorted(ATAN_BREAKS)
+    halves = [(-1.0, 1.0)] if kernel == "box" else [(-1.0, 0.0), (0.0, 1.0)]
+    us, ws = np.polynomial.legendre.leggauss(ATAN_NODES)
+    var = None
+    for a_end, b_end in halves:
+        edges = [mu.lift(a_end)] + [fmax(fmin((c - mu) * inv, b_end), a_end) for c in cuts] + [mu.lift(b_end)]
+        for e0, e1 in zip(edges[:-1], edges[1:]):
+            half = 0.5 * (e1 - e0)
+            mid = 0.5 * (e1 + e0)
+            for u, w in zip(us, ws):
+                t = mid + half * float(u)
+                val = (mu + h * t).ap("atan") - mean
+                weight = half * (0.5 * float(w) if kernel == "box" else float(w) * (1.0 - t.ap("abs")))
+                term = val * val * weight
+                var = term if var is None else var + term
+    return mean, var
+
+
 def kernel_quadrature(ctx: NodeCtx, kernel: str) -> Stat:
     s, op = ctx.args[0], ctx.node.op
     r = _distance_to_edge(op, s.mean)
     h = half_width(kernel, s, r)
+    if op == "atan":
+        # Plain Gauss-Legendre converges fast while the poles at +-i are far from the support
+        # relative to its half-width; otherwise |mu| <~ 2h and the antiderivatives are safe.
+        small = h * h <= 0.25 * (1.0 + s.mean * s.mean)
+        narrow = _kernel_gl(s, h, op, kernel)
+        wide = _atan_wide(s, where(small, 1.0, h), kernel)
+        return Stat(where(small, narrow.mean, wide[0]), where(small, narrow.var, wide[1]))
+    return _kernel_gl(s, h, op, kernel, r)
+
+
+def _kernel_gl(s: Stat, h: F, op: str, kernel: str, r=None) -> Stat:
     if kernel == "box":
         us, ws = _legendre(12, -1.0, 1.0)
         ws = ws / 2.0

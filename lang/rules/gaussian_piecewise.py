@@ -29,7 +29,8 @@ def fract_moments(mu: F, sigma: F) -> tuple[F, F, F]:
     inv = 1.0 / sigma
     d_p = 0.0
     pieces = [(m.lift(float(n)), m.lift(float(n + 1)), [0.0, 1.0], float(n)) for n in PIECES]
-    e_pieces, var_pieces = piece_moments(m, sigma, pieces)
+    # Each piece is 1/sigma > 4 standard deviations wide wherever this branch is used.
+    e_pieces, var_pieces = piece_moments(m, sigma, pieces, narrow=False)
     for n in PIECES:
         d_p = d_p + phi((float(n) - m) * inv)
     d_pieces = d_p * inv
@@ -68,17 +69,47 @@ def floor_rule(ctx: NodeCtx) -> Stat:
     return Stat(where(huge, plain, mean), where(huge, s.var, fmax(s.var * (2.0 * d - 1.0) + var_f, 0.0)))
 
 
+RATIO_PIECES = range(-9, 10)  # covers the reduced ratio +- 8.5 sd for sd <= 1
+RATIO_SWITCH = 1.0  # sd of A/B above which the linearised ratio would need more pieces
+
+
 @rule("gaussian", "mod", params=RHO_PARAM)
 def mod_rule(ctx: NodeCtx) -> Stat:
-    """mod(x, c) = c fract(x/c): E = c E_fract(mu/c, sigma/|c|), Var = c^2 Var_fract. A random
-    divisor is frozen at its mean (YB18's approximation; ignores its variance)."""
+    """mod(x, c) = c fract(x/c). Deterministic c: exact, E = c E_fract(mu/c, sigma/|c|),
+    Var = c^2 Var_fract. Random c: the linearised-ratio rule of SMOOTHING.md §4 (R = A/B
+    linearised, B regressed on R, both moments by the §1.6 recipe; exact for constant B,
+    within ~2% for sigma_B/|mu_B| <= 0.033), falling back to the frozen divisor (YB18) when
+    sd(R) > 1."""
     x, c = ctx.args
     cm = c.mean
-    safe = where(cm.ap("ne", 0.0), cm, 1.0)
+    nonzero = cm.ap("ne", 0.0)
+    safe = where(nonzero, cm, 1.0)
     mean, var, _ = fract_moments(x.mean / safe, x.sigma / safe.ap("abs"))
     plain = x.mean.ap("mod", cm)
-    nonzero = cm.ap("ne", 0.0)
-    return Stat(where(nonzero, safe * mean, plain), where(nonzero, safe * safe * var, 0.0))
+    frozen = Stat(where(nonzero, safe * mean, plain), where(nonzero, safe * safe * var, 0.0))
+    if not c.random or not x.random:
+        return frozen
+    cov = ctx.cov(0, 1)
+    va, vb = x.var, c.var
+    mu_r = x.mean / safe
+    v_r = fmax((va - 2.0 * mu_r * cov + mu_r * mu_r * vb) / (safe * safe), 1e-300)
+    c_br = (cov - mu_r * vb) / safe
+    beta = c_br / v_r
+    v_b_given_r = fmax(vb - c_br * c_br / v_r, 0.0)
+    base = mu_r.ap("floor")
+    m = mu_r - base  # reduced ratio: R - floor(mu_R) ~ N(m, v_r)
+    sd_r = v_r.ap("sqrt")
+    p1, p2 = [], []
+    for n in RATIO_PIECES:
+        c0 = cm + beta * (float(n) - m)
+        lo, hi = m.lift(float(n)), m.lift(float(n + 1))
+        p1.append((lo, hi, [0.0, c0, beta], float(n)))  # (c0 + beta u) u, u = R' - n
+        p2.append((lo, hi, [0.0, 0.0, c0 * c0 + v_b_given_r, 2.0 * c0 * beta, beta * beta], float(n)))
+    e1, _ = piece_moments(m, sd_r, p1, narrow=False, want_var=False)
+    e2, _ = piece_moments(m, sd_r, p2, narrow=False, want_var=False)
+    lin = Stat(e1, fmax(e2 - e1 * e1, 0.0))
+    use = (sd_r < RATIO_SWITCH).ap("and", nonzero)
+    return Stat(where(use, lin.mean, frozen.mean), where(use, lin.var, frozen.var))
 
 
 @rule("gaussian", "clamp", params=RHO_PARAM)

@@ -121,28 +121,30 @@ def _legendre():
     return [float(x) for x in u], [float(x) for x in w]
 
 
-def piece_moments(mu: F, sigma: F, pieces: list) -> tuple[F, F]:
+def piece_moments(mu: F, sigma: F, pieces: list, narrow: bool = True,
+                  want_var: bool = True) -> tuple[F, F | None]:
     """E and centred Var of f(X), X ~ N(mu, sigma^2), f a polynomial on each piece.
 
     pieces: (lo, hi, coeffs, anchor): on [lo, hi) (None = infinite),
     f(x) = sum_j coeffs[j] (x - anchor)^j. A finite piece narrower than sigma is integrated
     with 24-point Gauss-Legendre instead (the shifted expansion cancels there, SMOOTHING.md
-    §1.6); the density is smooth across it, so that is exact to rounding."""
+    §1.6); the density is smooth across it, so that is exact to rounding. Callers whose
+    pieces are never narrower than sigma pass narrow=False and build no quadrature."""
     prepared = []
     for lo, hi, coeffs, anchor in pieces:
         a = None if lo is None else (lo - mu) / sigma
         b = None if hi is None else (hi - mu) / sigma
         q = shift_poly(coeffs, _add(mu, _mul(-1.0, anchor)), sigma)
         prepared.append((a, b, q))
-    kmax = max(2 * (len(q) - 1) for _, _, q in prepared)
+    kmax = max((2 if want_var else 1) * (len(q) - 1) for _, _, q in prepared)
     moments = [partial_moments(a, b, kmax) for a, b, _ in prepared]
     terms = []
     for (a, b, q), im in zip(prepared, moments):
         terms.append(sum_poly(q, im))
     gl = _legendre()
-    narrow = []
+    narrow_ok, narrow = narrow, []
     for (lo, hi, coeffs, anchor), (a, b, _) in zip(pieces, prepared):
-        if lo is None or hi is None or len(coeffs) < 2:
+        if not narrow_ok or lo is None or hi is None or len(coeffs) < 2:
             narrow.append(None)
             continue
         narrow.append((b - a < 1.0, lo, hi, coeffs, anchor))
@@ -152,6 +154,8 @@ def piece_moments(mu: F, sigma: F, pieces: list) -> tuple[F, F]:
             is_narrow, lo, hi, coeffs, anchor = nar
             term = where(is_narrow, _gl_piece(mu, sigma, lo, hi, coeffs, anchor, None, gl), term)
         mean = _add(mean, term)
+    if not want_var:
+        return mean, None
     var = 0.0
     for (a, b, q), im, nar in zip(prepared, moments, narrow):
         centred = [_add(q[0], _mul(-1.0, mean))] + q[1:]
