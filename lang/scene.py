@@ -109,8 +109,11 @@ def compile_scene(shader_path: str | Path, scene: Scene) -> Dag:
     shader_path = Path(shader_path)
     text = read_source(shader_path)
     modules, sources = load_program(text, str(shader_path))
-    shade = _shade_function(modules, str(shader_path))
+    try:
+        shade = _shade_function(modules, str(shader_path))
+        driver = driver_source(shader_path, shade, scene)
+    except CompileError as exc:
+        raise CompileError(exc.diagnostics, sources) from None
     name = f"<scene {scene.geometry}/{scene.parallax}>"
-    driver = driver_source(shader_path, shade, scene)
     modules, sources = load_program(driver, name, sources)
     return build_dag(modules, "main", sources)

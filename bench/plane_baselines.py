@@ -1,0 +1,133 @@
+"""The plane baselines of issue 5: for the 7 base shaders on the plane (parallax none, path 1,
+t = 0, 480x320): plain render time (1 and 2 threads, C, minimum of 7 runs after a warm-up, in
+isolated worker processes), RMSE of the plain shader and of supersampling with 2..32 samples
+against the 1000-sample ground truth, and the time to compute the ground truth; plus a
+contact sheet of all 21 plane shaders, plain vs ground truth.
+
+    .venv/bin/python bench/plane_baselines.py [--out results] [--contact-samples 1000]
+
+Writes OUT/plane_baselines.md, OUT/plane_baselines.json and OUT/plane_contact_sheet.png.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+from shd_backend_c.build import FLAGS, compiler_version
+from shd_backend_c.compile import compile_dag
+from shd_backend_c.measure import Job, MeasurePool
+from shd_lang.scene import PARALLAX, Scene, compile_scene
+from shd_render.errors import rmse
+from shd_render.frame import STREAM_SS, Frame, render, stream_seed, supersampled_program
+from shd_render.images import write_image
+from shd_render.truth import ground_truth
+
+ROOT = Path(__file__).resolve().parent.parent
+SHADERS = ["bricks", "checkerboard", "circles", "color_circles", "fire", "quadratic_sine", "zigzag"]
+SS = (2, 4, 8, 16, 32)
+
+
+def frame_time(pool: MeasurePool, dag, frame: Frame, threads: int) -> float:
+    prog = compile_dag(dag, varying=["x", "y"])
+    x, y = frame.pixels()
+    uni = np.array([{"t": frame.time, "path": float(frame.path)}[n] for n, _ in prog.layout.uniform])
+    m = pool.measure(Job(str(prog.path), prog.layout, np.stack([x, y]), uni, repeats=7, warmup=1,
+                         threads=threads))
+    if not m.ok:
+        raise RuntimeError(m.reason)
+    return m.seconds_per_point * frame.width * frame.height
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", default=str(ROOT / "results"))
+    ap.add_argument("--contact-samples", type=int, default=1000)
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    frame = Frame(480, 320, 0.0, 1)
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                            text=True).stdout.strip()
+    rows = []
+    with MeasurePool(timeout=600) as pool:
+        for shader in SHADERS:
+            dag = compile_scene(ROOT / "examples" / f"{shader}.shd", Scene("plane", "none"))
+            gt, gt_seconds, cached = ground_truth(dag, frame, 1000, threads=os.cpu_count() or 1)
+            row = {"shader": shader, "gt_seconds": gt_seconds, "gt_cached": cached,
+                   "plain_ms_1t": frame_time(pool, dag, frame, 1) * 1e3,
+                   "plain_ms_2t": frame_time(pool, dag, frame, 2) * 1e3,
+                   "plain_rmse": rmse(render(dag, frame).image, gt).rmse, "ss": {}}
+            for n in SS:
+                ss = supersampled_program(dag, n, stream_seed(STREAM_SS, frame))
+                row["ss"][n] = {"rmse": rmse(render(ss, frame).image, gt).rmse,
+                                "ms_1t": frame_time(pool, ss, frame, 1) * 1e3}
+            rows.append(row)
+            print(f"{shader:15s} plain {row['plain_ms_1t']:7.2f} ms (2 threads {row['plain_ms_2t']:6.2f})"
+                  f"  rmse {row['plain_rmse']:.4f}  " + "  ".join(
+                      f"ss{n} {row['ss'][n]['rmse']:.4f}" for n in SS)
+                  + f"  gt {gt_seconds:.1f} s{' (cached)' if cached else ''}", flush=True)
+    machine = {"cpu": cpu_model(), "cores": os.cpu_count(), "compiler": compiler_version(),
+               "flags": " ".join(FLAGS), "python": platform.python_version()}
+    meta = {"commit": commit, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+            "command": "python bench/plane_baselines.py", "machine": machine,
+            "frame": "plane, parallax none, path 1, t = 0, 480x320; ground truth 1000 samples"}
+    (out / "plane_baselines.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    lines = [f"# Plane baselines (issue 5)", "",
+             f"Commit `{commit}`, {meta['date']}, `{meta['command']}`.",
+             f"Machine: {machine['cpu']}, {machine['cores']} cores; {machine['compiler']}; "
+             f"flags `{machine['flags']}`.", f"Frame: {meta['frame']}.", "",
+             "Times: C, minimum of 7 runs after a warm-up, in an isolated worker process. "
+             "RMSE: clamped to [0, 1], against the ground truth (noise floor about 0.01).", "",
+             "| shader | plain ms (1 thr) | plain ms (2 thr) | plain RMSE | " +
+             " | ".join(f"SS{n} RMSE (ms)" for n in SS) + " | ground truth s |",
+             "|---|---:|---:|---:|" + "---:|" * len(SS) + "---:|"]
+    for r in rows:
+        gt = "cached" if r["gt_cached"] else f"{r['gt_seconds']:.1f}"
+        lines.append(f"| {r['shader']} | {r['plain_ms_1t']:.2f} | {r['plain_ms_2t']:.2f} | "
+                     f"{r['plain_rmse']:.4f} | " + " | ".join(
+                         f"{r['ss'][n]['rmse']:.4f} ({r['ss'][n]['ms_1t']:.0f})" for n in SS)
+                     + f" | {gt} |")
+    (out / "plane_baselines.md").write_text("\n".join(lines) + "\n")
+    contact_sheet(out / "plane_contact_sheet.png", frame, args.contact_samples)
+    print(f"wrote {out}/plane_baselines.md, .json and plane_contact_sheet.png")
+
+
+def contact_sheet(path: Path, frame: Frame, samples: int) -> None:
+    """21 rows (shader x parallax), each: plain | ground truth, at half size."""
+    tiles = []
+    for shader in SHADERS:
+        for parallax in PARALLAX:
+            dag = compile_scene(ROOT / "examples" / f"{shader}.shd", Scene("plane", parallax))
+            plain = render(dag, frame).image
+            gt = ground_truth(dag, frame, samples, threads=os.cpu_count() or 1)[0]
+            pair = np.concatenate([plain, np.ones((frame.height, 4, 3)), gt], axis=1)
+            tiles.append(pair[::2, ::2])
+            print(f"contact sheet: {shader} {parallax}", flush=True)
+    gap = np.ones((4, tiles[0].shape[1], 3))
+    rows = [np.concatenate([t, gap], axis=0) for t in tiles]
+    left = np.concatenate(rows[0::3] , axis=0)
+    mid = np.concatenate(rows[1::3], axis=0)
+    right = np.concatenate(rows[2::3], axis=0)
+    sep = np.ones((left.shape[0], 8, 3))
+    write_image(path, np.concatenate([left, sep, mid, sep, right], axis=1))
+
+
+if __name__ == "__main__":
+    main()

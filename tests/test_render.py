@@ -1,0 +1,130 @@
+"""Rendering scenes: every benchmark combination renders through C, the interpreter agrees,
+the ground truth converges, supersampling draws independent samples, the CLI works."""
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from shd_cli import main
+from shd_lang.scene import GEOMETRIES, PARALLAX, Scene, compile_scene
+from shd_render.errors import rmse
+from shd_render.frame import (STREAM_SS, Frame, render, smoothed_program, stream_seed,
+                              supersampled_program)
+from shd_render.truth import ground_truth
+from shd_lang.rules.schedule import Schedule
+
+ROOT = Path(__file__).resolve().parent.parent
+SHADERS = ["bricks", "checkerboard", "circles", "color_circles", "fire", "quadratic_sine",
+           "zigzag"]
+pytestmark = [pytest.mark.gcc, pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")]
+SMALL = Frame(48, 32, 0.0, 1)
+
+
+def program(shader, geometry="plane", parallax="none"):
+    return compile_scene(ROOT / "examples" / f"{shader}.shd", Scene(geometry, parallax))
+
+
+# A 48x32 frame of the full 480x320 view: every 10th pixel centre, so the small image shows
+# the whole scene (the scene's camera is fixed to the 480x320 image).
+def full_view_points(step=10):
+    jj, ii = np.mgrid[0:320:step, 0:480:step]
+    return ii.ravel() + 0.5, jj.ravel() + 0.5
+
+
+@pytest.mark.parametrize("parallax", PARALLAX)
+@pytest.mark.parametrize("geometry", GEOMETRIES)
+@pytest.mark.parametrize("shader", SHADERS)
+def test_every_combination_renders_finite_through_c(shader, geometry, parallax):
+    from shd_backend_c.compile import evaluate_c
+
+    dag = program(shader, geometry, parallax)
+    x, y = full_view_points()
+    for path in (1, 2):
+        out = evaluate_c(dag, {"x": x, "y": y, "t": 0.4, "path": float(path)})
+        assert np.isfinite(out).all(), f"{shader}_{parallax}@{geometry} path {path}"
+        clamped = np.clip(out, 0.0, 1.0)
+        assert clamped.min() >= 0.0 and clamped.max() <= 1.0
+
+
+@pytest.mark.parametrize("shader", SHADERS)
+def test_interpreter_and_c_renders_agree(shader):
+    dag = program(shader, "sphere", "bumps")
+    a = render(dag, SMALL, "interp").image
+    b = render(dag, SMALL, "c").image
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)
+
+
+def test_smoothed_interpreter_and_c_agree():
+    dag = smoothed_program(program("checkerboard", "plane", "ripples"), Schedule.uniform("gaussian"))
+    np.testing.assert_allclose(render(dag, SMALL, "interp").image, render(dag, SMALL, "c").image,
+                               rtol=1e-9, atol=1e-9)
+
+
+def test_ground_truth_converges_and_is_cached(monkeypatch, tmp_path):
+    monkeypatch.setenv("SHD_CACHE_DIR", str(tmp_path))
+    dag = program("checkerboard", "plane", "none")
+    frame = Frame(48, 32, 0.0, 1)
+    gt = {n: ground_truth(dag, frame, n, threads=2)[0] for n in (64, 256, 1024, 4096)}
+    errs = [rmse(gt[n], gt[4096]).rmse for n in (64, 256, 1024)]
+    assert errs[0] > errs[1] > errs[2] > 0
+    # Monte Carlo: quadrupling the samples about halves the error (allow 1.4x..3x).
+    assert 1.4 < errs[0] / errs[1] < 3.0 and 1.4 < errs[1] / errs[2] < 3.2
+    img, seconds, cached = ground_truth(dag, frame, 64)
+    assert cached and np.array_equal(img, gt[64])
+
+
+def test_supersampling_uses_independent_seeded_samples():
+    dag = program("circles", "plane", "none")
+    seed = stream_seed(STREAM_SS, SMALL)
+    a = render(supersampled_program(dag, 8, seed), SMALL).image
+    assert np.array_equal(a, render(supersampled_program(dag, 8, seed), SMALL).image)
+    b = render(supersampled_program(dag, 8, seed + 1), SMALL).image
+    assert not np.array_equal(a, b)
+    one = render(supersampled_program(dag, 1, seed), SMALL).image
+    plain = render(dag, SMALL).image
+    assert not np.array_equal(one, plain)  # even one sample is jittered, not the centre
+
+
+def test_supersampling_error_falls_with_samples(tmp_path, monkeypatch):
+    monkeypatch.setenv("SHD_CACHE_DIR", str(tmp_path))
+    dag = program("checkerboard", "plane", "none")
+    frame = Frame(64, 48, 0.0, 1)
+    gt = ground_truth(dag, frame, 2000, threads=2)[0]
+    errs = [rmse(render(supersampled_program(dag, n, stream_seed(STREAM_SS, frame)), frame).image,
+                 gt).rmse for n in (2, 8, 32)]
+    assert errs[0] > errs[1] > errs[2]
+
+
+def test_cli_render_modes_and_compare(capsys, tmp_path, monkeypatch):
+    monkeypatch.setenv("SHD_CACHE_DIR", str(tmp_path / "cache"))
+    shader = str(ROOT / "examples" / "checkerboard.shd")
+    base = ["render", shader, "--scene", "plane", "--parallax", "ripples", "--size", "48x32"]
+    outs = {}
+    for name, extra in [("plain", []), ("gauss", ["--rule", "gaussian"]),
+                        ("ss", ["--supersample", "4"]), ("gt", ["--ground-truth", "--samples", "64"])]:
+        outs[name] = tmp_path / f"{name}.exr"
+        assert main(base + extra + ["-o", str(outs[name])]) == 0, capsys.readouterr().err
+    printed = capsys.readouterr().out
+    assert "ground truth, 64 samples" in printed and "smoothed: gaussian" in printed
+    assert main(["compare", str(outs["plain"]), str(outs["gt"]), "--heatmap",
+                 str(tmp_path / "heat.png")]) == 0
+    assert capsys.readouterr().out.startswith("RMSE ")
+    assert main(["compare", str(outs["plain"]), str(outs["plain"]), "--heatmap",
+                 str(outs["plain"])]) == 2
+    assert main(base + ["--rule", "gaussian", "--supersample", "4", "-o", str(tmp_path / "x.png")]) == 2
+    assert main(["render", shader, "--scene", "plane", "-o", str(tmp_path / "x.png"),
+                 "--size", "8x8", "--backend", "interp"]) == 0
+
+
+def test_cli_render_errors(capsys, tmp_path):
+    lib = tmp_path / "noshade.shd"
+    lib.write_text("float helper(float a) { return a; }\n")
+    assert main(["render", str(lib), "--scene", "plane", "-o", str(tmp_path / "x.png")]) == 1
+    assert "has no 'shade' function" in capsys.readouterr().err
+    bad = tmp_path / "bad.shd"
+    bad.write_text("vec3 shade(vec2 uv, float colour) { return vec3(uv, colour); }\n")
+    assert main(["render", str(bad), "--scene", "plane", "-o", str(tmp_path / "x.png")]) == 1
+    err = capsys.readouterr().err
+    assert f"{bad}:1:21: error: 'shade' parameter 'colour' is not something a scene provides" in err
+    assert main(["compare", str(tmp_path / "missing.png"), str(tmp_path / "x.png")]) == 1
