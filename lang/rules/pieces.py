@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from math import comb
 
-from ..frag import F, Phi, phi, where
+from ..frag import F, Phi, fmax, fmin, phi, where
 
 Num = "F | float"
 
@@ -103,6 +103,7 @@ def poly_square(q: list) -> list:
 
 
 GL_NODES = 24
+TAIL = 4.0  # standard deviations
 
 
 def _poly_at(coeffs: list, anchor, x: F) -> F:
@@ -147,7 +148,15 @@ def piece_moments(mu: F, sigma: F, pieces: list, narrow: bool = True,
         if not narrow_ok or lo is None or hi is None or len(coeffs) < 2:
             narrow.append(None)
             continue
-        narrow.append((b - a < 1.0, lo, hi, coeffs, anchor))
+        # Narrow pieces, and pieces entirely in a far tail (where the expansion about mu
+        # cancels relative to the tiny result), are integrated by Gauss-Legendre over the
+        # part of the piece that carries mass: 30/|t| past the near end covers e^-30 of it.
+        upper, lower = a >= TAIL, b <= -TAIL
+        t0 = where(upper, a, where(lower, fmax(a, b + 30.0 / b), a))
+        t1 = where(upper, fmin(b, a + 30.0 / a), b)
+        glo, ghi = mu + sigma * t0, mu + sigma * t1
+        use = (b - a < 1.0).ap("or", upper.ap("or", lower))
+        narrow.append((use, glo, ghi, coeffs, anchor))
     mean = 0.0
     for term, nar in zip(terms, narrow):
         if nar is not None:

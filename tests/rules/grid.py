@@ -9,16 +9,16 @@ from the kernel's own adaptive half-width, so each kernel has its own Case.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
-from quad import (EXACT, Moments, SQRT3, SQRT6, Tol, cos_shift, exp_moments, floor_moments,
+from quad import (EXACT, Moments, SQRT6, Tol, cos_shift, exp_moments, floor_moments,
                   gauss_moments, kernel_half_width, kernel_moments, periodic_moments, sin_shift)
 
 # sigma grids: the default run, and the full grid (slow)
-SIGMAS = (1e-6, 1e-3, 0.05, 0.3, 1.0, 10.0, 1e3)
+SIGMAS = (1e-6, 1e-3, 0.3, 10.0, 1e3)
 SIGMAS_FULL = (1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 0.05, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0, 1e3)
 OFFSETS = (0.0, 1e-6, -1e-6, 1e-3, -1e-3)
 
@@ -45,6 +45,7 @@ class Case:
     note: str = ""
     # extra absolute (E, Var) tolerance at (mu, sigma), documented where it is used
     extra: Callable | None = None
+    r: Callable | None = None  # compact kernels: distance to the nearest undefined point
 
     def ident(self, rule):
         return f"{self.op}[{rule}]"
@@ -82,14 +83,14 @@ add(Case("sin", "sin(x)", ("gaussian",), _periodic_smooth(math.sin, sin_shift), 
          GENERIC + LARGE + (math.pi / 2,), bounds=(-1.0, 1.0)))
 add(Case("cos", "cos(x)", ("gaussian",), _periodic_smooth(math.cos, cos_shift), np.cos,
          GENERIC + LARGE + (math.pi / 2,), bounds=(-1.0, 1.0)))
-EXP_SIGMAS = (1e-6, 1e-3, 0.05, 0.3, 1.0, 10.0)
+EXP_SIGMAS = (1e-6, 1e-3, 0.3, 1.0, 10.0)
 add(Case("exp", "exp(x)", ("gaussian",), lambda mu, s: exp_moments(mu, s), np.exp,
          (-700.0, -30.0, -3.7, -1.0, 0.0, 0.3, 2.0, 30.0, 300.0, 354.0), sigmas=EXP_SIGMAS,
-         sigmas_full=EXP_SIGMAS + (1e-4, 0.1, 3.0, 18.0),
+         sigmas_full=EXP_SIGMAS + (1e-4, 0.05, 0.1, 3.0, 18.0),
          domain=lambda mu, s: 2 * mu + 2 * s * s < 700))
 add(Case("exp2", "exp2(x)", ("gaussian",), lambda mu, s: exp_moments(mu, s, math.log(2.0)),
          np.exp2, (-700.0, -3.7, 0.0, 0.3, 2.0, 30.0, 500.0), sigmas=EXP_SIGMAS,
-         sigmas_full=EXP_SIGMAS + (1e-4, 0.1, 3.0),
+         sigmas_full=EXP_SIGMAS + (1e-4, 0.05, 0.1, 3.0),
          domain=lambda mu, s: math.log(2) * (2 * mu + 2 * math.log(2) * s * s) < 700))
 
 # exp(x) near overflow: 2 mu + 2 v just below 709 (E2 finite) and past it
@@ -129,11 +130,11 @@ for opname, sym, fn in [("lt", "<", lambda x: x < 0.25), ("le", "<=", lambda x: 
 # ---- integer powers (exact Gaussian) ---------------------------------------------------------------
 POW_MUS = (-3.0, -1.0, -1e-6, 0.0, 0.5, 1.0, 2.0, 50.0)
 for n in (0, 1, 2, 3, 5, 8, 25):
-    sig = SIGMAS if n < 25 else (1e-6, 1e-3, 0.05, 0.3, 1.0, 10.0)
+    sig = SIGMAS if n < 25 else (1e-6, 1e-3, 0.3, 10.0)
     add(Case(f"pow(x,{n})", f"pow(x, {float(n)!r})", ("gaussian",),
              (lambda n: lambda mu, s: gauss_moments(lambda x: x ** n, mu, s))(n),
              (lambda n: lambda x: x ** float(n))(n), POW_MUS if n < 25 else POW_MUS[:-1],
-             sigmas=sig, sigmas_full=sig))
+             sigmas=sig, sigmas_full=SIGMAS_FULL if n < 25 else SIGMAS_FULL[:-2]))
 add(Case("x*x", "x * x", ("gaussian",), lambda mu, s: gauss_moments(lambda x: x * x, mu, s),
          lambda x: x * x, POW_MUS))
 
@@ -142,15 +143,17 @@ add(Case("x*x", "x * x", ("gaussian",), lambda mu, s: gauss_moments(lambda x: x 
 add(Case("sin(x)*sin(x)", "sin(x) * sin(x)", ("gaussian",),
          _periodic_smooth(lambda x: math.sin(x) ** 2, lambda m, d: sin_shift(m, d) ** 2),
          lambda x: np.sin(x) ** 2, (-1.0, 0.0, 0.3, 0.7, 2.0, 12345.6),
-         sigmas=(1e-3, 0.05, 0.3, 1.0), bounds=(0.0, 1.0),
+         sigmas=(1e-3, 0.3), sigmas_full=(1e-3, 0.05, 0.3, 1.0), bounds=(0.0, 1.0),
          note="SMOOTHING §1.3: apply sin^2 when the program squares a sine"))
 add(Case("pow(sin(x),2)", "pow(sin(x), 2.0)", ("gaussian",),
          _periodic_smooth(lambda x: math.sin(x) ** 2, lambda m, d: sin_shift(m, d) ** 2),
-         lambda x: np.sin(x) ** 2, (-1.0, 0.0, 0.3, 0.7, 2.0), sigmas=(1e-3, 0.05, 0.3, 1.0),
+         lambda x: np.sin(x) ** 2, (-1.0, 0.0, 0.3, 0.7, 2.0), sigmas=(1e-3, 0.3),
+         sigmas_full=(1e-3, 0.05, 0.3, 1.0),
          bounds=(0.0, 1.0), note="SMOOTHING §1.3"))
 add(Case("exp(x)*exp(x)", "exp(x) * exp(x)", ("gaussian",),
          lambda mu, s: exp_moments(mu, s, 2.0), lambda x: np.exp(x) ** 2,
-         (-3.0, 0.0, 0.7, 2.0), sigmas=(1e-3, 0.05, 0.3, 1.0),
+         (-3.0, 0.0, 0.7, 2.0), sigmas=(1e-3, 0.3), sigmas_full=(1e-3, 0.05, 0.3, 1.0),
+         domain=lambda mu, s: 4 * mu + 8 * s * s < 700,
          note="SMOOTHING §1.4: exp(X)^n is e^(nX)"))
 
 
@@ -226,7 +229,7 @@ ATAN_TOL = Tol(e_atol=5e-10, e_rtol=0.0, v_rtol=1e-8, v_afloor=0.0, v_atol=5e-10
                why="SMOOTHING §1.9: 16-node Gauss-Hermite, <= 4e-10 for sigma <= 0.3")
 add(Case("atan", "atan(x)", ("gaussian",),
          lambda mu, s: gauss_moments(math.atan, mu, s), np.arctan,
-         (-50.0, -5.0, -1.0, 0.0, 0.3, 1.0, 2.0, 1e6), sigmas=(1e-6, 1e-3, 0.05, 0.1, 0.3),
+         (-50.0, -5.0, -1.0, 0.0, 0.3, 1.0, 2.0, 1e6), sigmas=(1e-6, 0.05, 0.3),
          sigmas_full=(1e-6, 1e-4, 1e-3, 1e-2, 0.05, 0.1, 0.2, 0.3), tol=ATAN_TOL, kind="approx",
          bounds=(-math.pi / 2, math.pi / 2)))
 
@@ -319,14 +322,14 @@ KFUNS = [
     KFun("atan", "atan(x)", np.arctan, NONE, (-50.0, -5.0, -1.0, 0.0, 0.3, 1.0, 2.0, 1e6),
          bounds=(-math.pi / 2, math.pi / 2)),
     KFun("fract", "fract(x)", fract_np, NONE, INT_MUS, breaks=_int_breaks(),
-         reduce=_reduce_period(1.0), poly=True, bounds=(0.0, 1.0)),
+         reduce=_reduce_period(1.0), poly=True, bounds=(0.0, 1.0), singular=(0.0,)),
     KFun("floor", "floor(x)", np.floor, NONE, INT_MUS, breaks=_int_breaks(),
-         reduce=_reduce_floor, poly=True),
+         reduce=_reduce_floor, poly=True, singular=(0.0,)),
     KFun("ceil", "ceil(x)", np.ceil, NONE, INT_MUS, breaks=_int_breaks(),
-         reduce=_reduce_floor, poly=True),
+         reduce=_reduce_floor, poly=True, singular=(0.0,)),
     KFun("mod(x,2.5)", "mod(x, 2.5)", lambda x: x - 2.5 * np.floor(x / 2.5), NONE,
          near(0.0, 2.5, 7.5) + (0.75, 1e6 + 0.25, -98765.4), breaks=_int_breaks(2.5),
-         reduce=_reduce_period(2.5), poly=True, bounds=(0.0, 2.5)),
+         reduce=_reduce_period(2.5), poly=True, bounds=(0.0, 2.5), singular=(0.0,)),
 ]
 for p in (0.5, 1.0 / 3.0, 2.5, 3.0, -1.0, -2.0):
     integer = p == int(p)
@@ -337,6 +340,7 @@ for p in (0.5, 1.0 / 3.0, 2.5, 3.0, -1.0, -2.0):
 
 
 def kernel_ref(kf: KFun, kernel: str):
+    @np.errstate(all="ignore")
     def ref(mu, s):
         r = kf.r(mu)
         half = kernel_half_width(kernel, s, r)
@@ -352,7 +356,13 @@ def kernel_ref(kf: KFun, kernel: str):
     return ref
 
 
-KERNEL_SIGMAS = (1e-6, 1e-3, 0.05, 0.3, 1.0, 10.0, 1e3)
+def _kernel_domain(kf):
+    """Where the kernel integral is finite (r > 0) and representable: |mu|^p with p >= -2 and
+    its square stay below the double range for r > 1e-60."""
+    return lambda mu, s: kf.r(mu) > 1e-60
+
+
+KERNEL_SIGMAS = (1e-6, 1e-3, 0.3, 10.0, 1e3)
 for kf in KFUNS:
     for kernel in kf.kernels:
         rules = (kernel,)
@@ -360,8 +370,7 @@ for kf in KFUNS:
             rules = ("box", "gaussian")
         add(Case(f"{kf.op}", kf.expr, rules, kernel_ref(kf, kernel), kf.f, kf.mus,
                  sigmas=KERNEL_SIGMAS, note=f"{kernel} kernel integral",
-                 breaks=kf.singular, bounds=kf.bounds,
-                 domain=(lambda kf: lambda mu, s: kf.r(mu) > 0)(kf)))
+                 breaks=kf.singular, bounds=kf.bounds, domain=_kernel_domain(kf), r=kf.r))
 
 
 # gaussian pow with a constant non-integer or negative exponent: SMOOTHING §1.9 says the
@@ -370,8 +379,9 @@ _BOXPOW = {kf.op: kf for kf in KFUNS if kf.op.startswith("pow(")}
 for p in (0.5, 2.5, -1.0, -2.0):
     kf = _BOXPOW[f"pow(x,{p:.4g})"]
     add(Case(kf.op, kf.expr, ("gaussian",), kernel_ref(kf, "box"), kf.f, kf.mus,
-             sigmas=(1e-3, 0.05, 0.3, 1.0), note="SMOOTHING §1.9: x^p non-integer/negative p: box",
-             breaks=kf.singular, domain=(lambda kf: lambda mu, s: kf.r(mu) > 0)(kf)))
+             sigmas=(1e-3, 0.3), sigmas_full=(1e-3, 0.05, 0.3, 1.0),
+             note="SMOOTHING §1.9: x^p non-integer/negative p: box",
+             breaks=kf.singular, domain=_kernel_domain(kf), r=kf.r))
 
 
 # ---- the truncated tent (SMOOTHING §3) -------------------------------------------------------------
@@ -408,27 +418,17 @@ def truncated_mod_ref(c):
     return ref
 
 
-def f2_cancellation(c=1.0):
-    """SMOOTHING §3 step 4 allows the truncated tent's moments from the double antiderivative
-    F2 / w^2 "but see the hazard in §10": the second difference loses 2 log10((|m| + w)/w)
-    digits. Appendix A's tolerance for such direct-F2 rows: 50 eps ((|m| + w)/w)^2 (in units
-    of the fract argument; times |c| for E and c^2 for Var of mod)."""
-    def extra(mu, s):
-        w = SQRT6 * s / abs(c)
-        b = 50.0 * 2.2e-16 * ((1.0 + w) / w) ** 2
-        return abs(c) * b, c * c * b
-    return extra
-
-
 TRUNC_MUS = near(0.0, 1.0) + (0.02, 0.05, 0.1, 0.3, 0.5, 0.9, 0.97, 1e6 + 0.25, -98765.4)
-TRUNC_SIGMAS = (1e-6, 1e-3, 0.01, 0.02, 0.04, 0.06, 0.09, 0.3, 1.0, 1e3)
+TRUNC_SIGMAS = (1e-6, 0.02, 0.06, 0.09, 1.0)
+TRUNC_FULL = TRUNC_SIGMAS + (1e-3, 0.01, 0.04, 0.051, 0.1, 0.102, 0.2, 0.3, 3.0, 1e3)
 add(Case("fract", "fract(x)", ("truncated",), truncated_fract_ref, fract_np, TRUNC_MUS,
-         sigmas=TRUNC_SIGMAS, sigmas_full=TRUNC_SIGMAS + (0.051, 0.1, 0.102, 0.2, 3.0),
-         note="SMOOTHING §3 truncated tent", bounds=(0.0, 1.0), extra=f2_cancellation()))
+         sigmas=TRUNC_SIGMAS, sigmas_full=TRUNC_FULL,
+         note="SMOOTHING §3 truncated tent", bounds=(0.0, 1.0),
+         breaks=(0.0,)))
 add(Case("mod(x,2.5)", "mod(x, 2.5)", ("truncated",), truncated_mod_ref(2.5),
          lambda x: x - 2.5 * np.floor(x / 2.5), near(0.0, 2.5) + (0.05, 0.25, 1.25, 2.4, 1e6 + 0.25),
-         sigmas=TRUNC_SIGMAS, note="SMOOTHING §3 via c fract(x/c)", bounds=(0.0, 2.5),
-         extra=f2_cancellation(2.5)))
+         sigmas=TRUNC_SIGMAS, sigmas_full=TRUNC_FULL, note="SMOOTHING §3 via c fract(x/c)",
+         bounds=(0.0, 2.5), breaks=(0.0,)))
 
 
 def all_pairs():
@@ -468,7 +468,14 @@ def run_case(case: Case, rule: str, sigma: float, mus=None) -> list[Point]:
     for mu, m, v in zip(mus, means, vars_):
         ref = reference(case, mu, sigma)
         where = f"{case.expr} [{rule}] mu={mu!r} sigma={sigma!r}"
-        if not (math.isfinite(ref.E) and math.isfinite(ref.Var)):
+        saturated = not case.domain(mu, sigma) and (math.isinf(m) or math.isinf(v))
+        if saturated and not math.isnan(m) and not math.isnan(v):
+            # past where the moments fit in a double (exp: 2 mu + 2 v > 700), SMOOTHING §1.4
+            # allows saturating to inf deliberately; the finite parts must still be right
+            bad = [f"{q}: shd {a!r} ref {b!r}" for q, a, b in (("E", m, ref.E), ("Var", v, ref.Var))
+                   if math.isfinite(a) and not abs(a - b) <= 1e-9 * abs(b)]
+            msg = f"{where}: " + "; ".join(bad) if bad else None
+        elif not (math.isfinite(ref.E) and math.isfinite(ref.Var)):
             # the plain value outside a domain (NaN, +-inf, Var 0), or a moment past the
             # double range (exp): shd must give the same non-finite value, the rest to tolerance
             if math.isfinite(ref.E):

@@ -6,7 +6,6 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-import numpy as np
 
 from quad import (EXACT, Moments, SQRT3, Tol, check, gauss2_hermite, gauss2_moments,
                   gauss_moments, kernel_moments, ndtr, phi, shd_moments)
@@ -25,6 +24,7 @@ class Case2:
     valid: Callable = lambda m, s: True  # the rule's documented domain (approx rules)
     extra: Callable | None = None  # (m, s) -> extra absolute (E, Var) tolerance
     note: str = ""
+    quick: int = 3  # the first `quick` sigma settings run by default, the rest are slow
 
     def ident(self, rule):
         return f"{self.op}[{rule}]"
@@ -104,9 +104,9 @@ def _nested(f, kinks=None, outer_breaks=()):
 
 
 add(Case2("max(a,b)", src2("max(a, b)"), ("gaussian", "gaussian:rho=affine"),
-          _nested(max, lambda a: [a]), AB_SIGMAS, AB_MEANS))
+          _nested(max, lambda a: [a]), AB_SIGMAS, AB_MEANS, quick=2))
 add(Case2("min(a,b)", src2("min(a, b)"), ("gaussian", "gaussian:rho=affine"),
-          _nested(min, lambda a: [a]), AB_SIGMAS, AB_MEANS))
+          _nested(min, lambda a: [a]), AB_SIGMAS, AB_MEANS, quick=2))
 
 
 def _prob_ref(upper):
@@ -271,11 +271,11 @@ CLAMP_MEANS = ({"a": 0.5, "b": 0.0}, {"a": -1.0, "b": 0.2}, {"a": 0.9, "b": 0.1}
                {"a": 2.0, "b": -0.5}, {"a": 0.3, "b": 0.3})
 add(Case2("clamp(a,b,1)", src2("clamp(a, b, 1.0)"), ("gaussian",),
           _nested(lambda a, b: min(max(a, b), 1.0), lambda a: [a], outer_breaks=(1.0,)),
-          CLAMP_SIG, CLAMP_MEANS, tol=CLAMP_TOL, kind="approx"))
+          CLAMP_SIG, CLAMP_MEANS, tol=CLAMP_TOL, kind="approx", quick=1))
 add(Case2("clamp(a,0,b)", src2("clamp(a, 0.0, b)"), ("gaussian",),
           _nested(lambda a, b: min(max(a, 0.0), b), lambda a: [max(a, 0.0)], outer_breaks=(0.0,)),
           tuple(CLAMP_SIG), tuple({"a": d["a"], "b": d["b"] + 1.0} for d in CLAMP_MEANS),
-          tol=CLAMP_TOL, kind="approx"))
+          tol=CLAMP_TOL, kind="approx", quick=1))
 
 
 # ---- running --------------------------------------------------------------------------------------------

@@ -33,7 +33,7 @@ from scipy import integrate, special
 
 SQRT2PI = math.sqrt(2.0 * math.pi)
 ZMAX = 12.0
-ZFAR = 37.0
+ZFAR = 38.5
 EPSREL = 1e-13
 LIMIT = 400
 
@@ -79,7 +79,10 @@ class Moments(tuple):
 
     @property
     def scale(self):
-        return max(abs(self[0]), math.sqrt(max(self[2], 0.0)))
+        e2 = self[2] if math.isfinite(self[2]) else self[1] + self[0] * self[0]
+        if not math.isfinite(e2):  # E2 past the double range: the scale is |E| (or sd)
+            return max(abs(self[0]), math.sqrt(self[1]) if math.isfinite(self[1]) else 0.0)
+        return max(abs(self[0]), math.sqrt(max(e2, 0.0)))
 
 
 def gauss_moments(f, mu, sigma, breaks=(), *, fshift=None, zlo=-ZMAX, zhi=ZMAX,
@@ -95,10 +98,11 @@ def gauss_moments(f, mu, sigma, breaks=(), *, fshift=None, zlo=-ZMAX, zhi=ZMAX,
     zs = [(b - mu) / sigma for b in breaks] + list(ebreaks_z)
     # A breakpoint just outside the window still matters where f is ~constant inside it
     # (the tail mass beyond it is the whole variance): widen to it, up to where phi underflows.
-    if any(-ZFAR < z < zlo for z in zs):
-        zlo = -ZFAR - 2.0
-    if any(zhi < z < ZFAR for z in zs):
-        zhi = ZFAR + 2.0
+    # Where f has breakpoints within reach, a tiny result can be all tail (e.g. max(x, 0) at
+    # mu = -10 sigma is the mass beyond z = 10, and the part beyond z = 12 is 5e-8 of it):
+    # then integrate out to where phi underflows.
+    if any(-ZFAR < z < ZFAR for z in zs):
+        zlo, zhi = min(zlo, -ZFAR - 1.0), max(zhi, ZFAR + 1.0)
     pts = _points(zlo, zhi, zs + [0.0])
     e2 = _split_sum(lambda z: val(z) ** 2 * phi(z), pts)
     l1 = _split_sum(lambda z: abs(val(z)) * phi(z), pts)
@@ -107,34 +111,53 @@ def gauss_moments(f, mu, sigma, breaks=(), *, fshift=None, zlo=-ZMAX, zhi=ZMAX,
     return Moments(e, var, e2)
 
 
+def gauss_moments_gl(fvec, mu, sigma, breaks=(), panels=40):
+    """E and centred Var of f(X) by composite 20-point Gauss-Legendre in z over [-12, 12],
+    panels split at the breakpoints inside the window; f vectorised. Accurate to ~1e-12 for
+    piecewise-smooth f: a cheap reference where that is plenty (the MC tests)."""
+    x, w = np.polynomial.legendre.leggauss(20)
+    zs = _points(-ZMAX, ZMAX, [(b - mu) / sigma for b in breaks] + [0.0])
+    edges = np.concatenate([np.linspace(a, b, panels + 1)[:-1] for a, b in zip(zs[:-1], zs[1:])]
+                           + [np.array([zs[-1]])])
+    a, b = edges[:-1, None], edges[1:, None]
+    z = (0.5 * (a + b) + 0.5 * (b - a) * x[None, :]).ravel()
+    wz = (0.5 * (b - a) * w[None, :]).ravel() * np.exp(-0.5 * z * z) / SQRT2PI
+    vals = np.asarray(fvec(mu + sigma * z), float)
+    e = math.fsum(vals * wz)
+    var = math.fsum((vals - e) ** 2 * wz)
+    return Moments(e, var)
+
+
 def exp_moments(mu, sigma, k=1.0):
-    """Moments of exp(k X) by quad, with e^mu factored out (so mu + sigma z is never rounded)
-    and the centred integrand as one exponential (no overflow of f^2 near 2mu + 2v = 709).
-    A moment past the double range is inf."""
+    """Moments of exp(k X) by quad, in log space: e^mu is factored out (so mu + sigma z is
+    never rounded), each integrand is one exponential scaled by a constant e^-K (K = its peak
+    exponent, s^2/2 for E and 2 s^2 for the centred Var), so nothing over- or underflows
+    inside the quadrature; E = exp(mu + K + log I) is then inf or 0 only if it really is
+    past the double range."""
     mu, s = k * float(mu), abs(k) * float(sigma)
     lo, hi = -ZMAX, 2.0 * s + ZMAX
     pts = _points(lo, hi, [0.0, s, 2.0 * s])
     c = math.log(SQRT2PI)
-    i1 = _split_sum(lambda z: math.exp(s * z - 0.5 * z * z - c), pts)  # E / e^mu
-    li = math.log(i1)
+    k1 = 0.5 * s * s
+    i1 = _split_sum(lambda z: math.exp(s * z - 0.5 * z * z - c - k1), pts)  # E e^-(mu + k1)
+    li = math.log(i1) + k1  # log(E / e^mu)
+    k2 = 2.0 * s * s
 
-    def centred(z):  # (e^(s z) - I)^2 phi(z) = exp(2 log|expm1(s z - log I)| + 2 log I - z^2/2)
+    def centred(z):  # (e^(s z) - E/e^mu)^2 phi(z) e^-k2, as one exponential
         x = s * z - li
         if x == 0.0:
             return 0.0
         lad = x + math.log(-math.expm1(-x)) if x > 30.0 else math.log(abs(math.expm1(x)))
-        arg = 2.0 * lad + 2.0 * li - 0.5 * z * z - c
-        return math.exp(arg) if arg < 709.78 else math.inf
-    iv = _split_sum(centred, pts)  # Var / e^(2 mu)
-    big = 700.0
+        return math.exp(2.0 * lad + 2.0 * li - 0.5 * z * z - c - k2)
+    iv = _split_sum(centred, pts)
 
-    def scaled(x, m):  # x * e^m without spurious overflow
-        if x == 0.0:
-            return 0.0
-        lx = math.log(x) + m
-        return math.inf if lx > 709.78 else (x * math.exp(m) if m < big else math.exp(lx))
-    e, var = scaled(i1, mu), scaled(iv, 2.0 * mu)
-    return Moments(e, var, math.inf if (var == math.inf or e * e == math.inf) else None)
+    def expo(lx):
+        return math.inf if lx > 709.78 else (0.0 if lx < -745.2 else math.exp(lx))
+    e = expo(mu + li)
+    lv = 2.0 * mu + k2 + math.log(iv) if iv > 0 else -math.inf
+    var = expo(lv)
+    e2 = expo(float(np.logaddexp(lv, 2.0 * (mu + li))))
+    return Moments(e, var, e2)
 
 
 def sin_shift(mu, d):
@@ -323,7 +346,7 @@ class Tol:
     """|E - E_ref| <= e_atol + e_rtol * scale, scale = max(|E|, sqrt(E2));
     |Var - Var_ref| <= v_rtol * |Var_ref| + v_afloor * scale^2 + v_atol."""
 
-    def __init__(self, e_atol=1e-11, e_rtol=1e-9, v_rtol=1e-8, v_afloor=1e-13, v_atol=0.0,
+    def __init__(self, e_atol=1e-11, e_rtol=1e-9, v_rtol=1e-8, v_afloor=1e-13, v_atol=1e-300,
                  why="exact"):
         self.e_atol, self.e_rtol = e_atol, e_rtol
         self.v_rtol, self.v_afloor, self.v_atol = v_rtol, v_afloor, v_atol
