@@ -1,6 +1,7 @@
 """build: C source → shared library with gcc, cached by content hash.
 
-Flags are a fixed list (no shell): ISO C11, -O2, -fPIC -shared, -ffp-contract=off (so gcc
+Flags are a fixed list (no shell): ISO C11, -O2 (without the superlinear points-to pass),
+-fPIC -shared, -ffp-contract=off (so gcc
 does not fuse a*b+c and C keeps matching numpy), OpenMP, and never -ffast-math (it folds
 isnan to false and reorders arithmetic). The cache key hashes the source, prelude.h, the
 flags, the compiler's version and BUILD_VERSION. Libraries are written to a temporary name
@@ -24,8 +25,11 @@ from pathlib import Path
 BUILD_VERSION = 1
 PRELUDE = Path(__file__).with_name("prelude.h")
 CC = os.environ.get("SHD_CC", "gcc")
-FLAGS = ("-std=c11", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fopenmp",
-         "-fvisibility=hidden")
+# -fno-tree-pta: gcc's points-to analysis is superlinear in the size of one function and took
+# over half the compile time of a 15,000-node program (10.1 s -> 5.6 s without it); generated
+# code only touches its restrict-qualified input and output arrays, so nothing is lost.
+FLAGS = ("-std=c11", "-O2", "-fno-tree-pta", "-fPIC", "-shared", "-ffp-contract=off",
+         "-fopenmp", "-fvisibility=hidden")
 LIBS = ("-lm",)
 
 
