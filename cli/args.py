@@ -11,6 +11,18 @@ exit codes: 0 ok, 1 error in the program or its inputs, 2 usage error, 70 intern
 Run 'shd COMMAND --help' for the options of one command."""
 
 
+RULE_HELP = ("one rule for every node: exact, dorn, gaussian, gaussian:rho=affine|sampled, box, "
+             "tent, truncated, mc:N (N in 2,4,8,16,32); where an op has no such rule, gaussian "
+             "falls back to box, then exact ('shd rules' lists them)")
+SCHEDULE_HELP = "a saved schedule: per-node rule choices by node id ('shd dag' shows ids)"
+
+
+def add_smoothing_choice(p: argparse.ArgumentParser) -> None:
+    """--rule and --schedule, the same on every command that smooths."""
+    p.add_argument("--rule", metavar="RULE", help=RULE_HELP)
+    p.add_argument("--schedule", metavar="FILE.json", help=SCHEDULE_HELP)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="shd",
@@ -55,12 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--entry", metavar="NAME", default="main", help="entry function (default: main)")
     e.add_argument("--input", "-i", metavar="NAME=VALUE", action="append", default=[],
                    help="value of one entry parameter (repeat for each)")
-    e.add_argument("--rule", metavar="RULE",
-                   help="one rule for every node: exact, dorn, gaussian, gaussian:rho=affine|"
-                   "sampled, box, tent, truncated, mc:N (N in 2,4,8,16,32); where an op has no "
-                   "such rule, gaussian falls back to box, then exact ('shd rules' lists them)")
-    e.add_argument("--schedule", metavar="FILE.json",
-                   help="a saved schedule: per-node rule choices by node id ('shd dag' shows ids)")
+    add_smoothing_choice(e)
     e.add_argument("--truth", type=int, metavar="N",
                    help="also print a seeded N-sample Monte-Carlo estimate of the convolution "
                    "and the rule's error against it")
@@ -85,8 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--varying", metavar="NAMES",
                    help="comma list of per-point inputs; the others are per-call uniforms "
                    "(default: every input is per-point)")
-    c.add_argument("--rule", metavar="RULE", help="one rule for every node (see 'shd eval --help')")
-    c.add_argument("--schedule", metavar="FILE.json", help="a saved schedule")
+    add_smoothing_choice(c)
     c.add_argument("--no-variance", action="store_true",
                    help="compute only the smoothed means (what a renderer needs)")
     c.set_defaults(handler=commands.cmd_emit_c)
@@ -123,8 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--size", default="480x320", metavar="WxH", help="image size (default: 480x320)")
     r.add_argument("--time", type=float, default=0.0, metavar="T",
                    help="time t, a per-frame uniform (default: 0)")
-    r.add_argument("--rule", metavar="RULE", help="smooth with one rule everywhere")
-    r.add_argument("--schedule", metavar="FILE.json", help="smooth with a saved schedule")
+    add_smoothing_choice(r)
     r.add_argument("--supersample", type=int, metavar="N", help="N-sample supersampling baseline")
     r.add_argument("--ground-truth", action="store_true",
                    help="render the ground truth (cached by program, frame, size and samples)")

@@ -80,6 +80,26 @@ class F:
         return f"F({self.b.node(self.id).op}:{self.id[:6]})"
 
 
+def add(a: "F | float", b: "F | float") -> "F | float":
+    """a + b where either may be a plain float; exact zeros add nothing (no node)."""
+    if isinstance(a, float) and a == 0.0:
+        return b
+    if isinstance(b, float) and b == 0.0:
+        return a
+    return a + b
+
+
+def mul(a: "F | float", b: "F | float") -> "F | float":
+    """a * b where either may be a plain float; exact zeros and ones build no node."""
+    for x, y in ((a, b), (b, a)):
+        if isinstance(x, float):
+            if x == 0.0:
+                return 0.0
+            if x == 1.0:
+                return y
+    return a * b
+
+
 def const(b: DagBuilder, x: float) -> F:
     return F(b, b.const(float(x)))
 

@@ -9,30 +9,10 @@ structurally zero. Derivatives come from each op's row (`Op.d`); non-differentia
 from __future__ import annotations
 
 from ..dag import Dag, DagBuilder, NodeId
-from ..frag import F
+from ..frag import F, add, mul
 from ..ops import OPS
 
 
-def _mul(a, b):
-    if isinstance(a, float):
-        if a == 0.0:
-            return 0.0
-        if a == 1.0:
-            return b
-    if isinstance(b, float):
-        if b == 0.0:
-            return 0.0
-        if b == 1.0:
-            return a
-    return a * b
-
-
-def _add(a, b):
-    if isinstance(a, float) and a == 0.0:
-        return b
-    if isinstance(b, float) and b == 0.0:
-        return a
-    return a + b
 
 
 def gradients(dag: Dag, b: DagBuilder, lanes: list[tuple[str, int, float]], upto: NodeId,
@@ -63,7 +43,7 @@ def gradients(dag: Dag, b: DagBuilder, lanes: list[tuple[str, int, float]], upto
                             continue
                         d = OPS[node.op].d(i, args, result)
                         for k in range(len(lanes)):
-                            acc[k] = _add(acc[k], _mul(d, ag[k]))
+                            acc[k] = add(acc[k], mul(d, ag[k]))
                     g = tuple(acc)
             out[nid] = g
         if nid == upto:

@@ -9,31 +9,9 @@ from __future__ import annotations
 
 from math import comb
 
-from ..frag import F, Phi, fmax, fmin, phi, where
-
-Num = "F | float"
+from ..frag import F, Phi, add, fmax, fmin, mul, phi, where
 
 
-def _add(a, b):
-    if isinstance(a, float) and a == 0.0:
-        return b
-    if isinstance(b, float) and b == 0.0:
-        return a
-    return a + b
-
-
-def _mul(a, b):
-    if isinstance(a, float):
-        if a == 0.0:
-            return 0.0
-        if a == 1.0:
-            return b
-    if isinstance(b, float):
-        if b == 0.0:
-            return 0.0
-        if b == 1.0:
-            return a
-    return a * b
 
 
 def _power_times_phi(x: F, k: int) -> F:
@@ -65,11 +43,11 @@ def partial_moments(a: F | None, b: F | None, kmax: int) -> list:
     if b is None:  # upper tail
         return _upper_tails(a, kmax)
     if a is None:  # lower tail: (-1)^k U_k(-b)
-        return [_mul((-1.0) ** k, u) for k, u in enumerate(_upper_tails(-b, kmax))]
+        return [mul((-1.0) ** k, u) for k, u in enumerate(_upper_tails(-b, kmax))]
     ua, ub = _upper_tails(a, kmax), _upper_tails(b, kmax)
-    right = [_add(x, _mul(-1.0, y)) for x, y in zip(ua, ub)]  # for a >= 0
+    right = [add(x, mul(-1.0, y)) for x, y in zip(ua, ub)]  # for a >= 0
     va, vb = _upper_tails(-b, kmax), _upper_tails(-a, kmax)
-    left = [_mul((-1.0) ** k, _add(x, _mul(-1.0, y))) for k, (x, y) in enumerate(zip(va, vb))]
+    left = [mul((-1.0) ** k, add(x, mul(-1.0, y))) for k, (x, y) in enumerate(zip(va, vb))]
     mid = [1.0 - Phi(-b) - Phi(a), phi(a) - phi(b)]  # a < 0 < b: nothing cancels
     for k in range(2, kmax + 1):
         mid.append((k - 1) * mid[k - 2] + _power_times_phi(a, k - 1)
@@ -85,12 +63,12 @@ def shift_poly(coeffs: list, d, sigma) -> list:
         if isinstance(a, float) and a == 0.0:
             continue
         for k in range(j + 1):
-            term = _mul(float(comb(j, k)), a)
+            term = mul(float(comb(j, k)), a)
             for _ in range(j - k):
-                term = _mul(term, d)
+                term = mul(term, d)
             for _ in range(k):
-                term = _mul(term, sigma)
-            out[k] = _add(out[k], term)
+                term = mul(term, sigma)
+            out[k] = add(out[k], term)
     return out
 
 
@@ -98,7 +76,7 @@ def poly_square(q: list) -> list:
     out = [0.0] * (2 * len(q) - 1)
     for i, a in enumerate(q):
         for j, b in enumerate(q):
-            out[i + j] = _add(out[i + j], _mul(a, b))
+            out[i + j] = add(out[i + j], mul(a, b))
     return out
 
 
@@ -108,10 +86,10 @@ TAIL = 4.0  # standard deviations
 
 def _poly_at(coeffs: list, anchor, x: F) -> F:
     """sum_j coeffs[j] (x - anchor)^j by Horner, evaluated directly (no shifted expansion)."""
-    d = _add(x, _mul(-1.0, anchor))
+    d = add(x, mul(-1.0, anchor))
     acc = coeffs[-1]
     for a in reversed(coeffs[:-1]):
-        acc = _add(_mul(acc, d), a)
+        acc = add(mul(acc, d), a)
     return acc if isinstance(acc, F) else x.lift(acc)
 
 
@@ -135,7 +113,7 @@ def piece_moments(mu: F, sigma: F, pieces: list, narrow: bool = True,
     for lo, hi, coeffs, anchor in pieces:
         a = None if lo is None else (lo - mu) / sigma
         b = None if hi is None else (hi - mu) / sigma
-        q = shift_poly(coeffs, _add(mu, _mul(-1.0, anchor)), sigma)
+        q = shift_poly(coeffs, add(mu, mul(-1.0, anchor)), sigma)
         prepared.append((a, b, q))
     kmax = max((2 if want_var else 1) * (len(q) - 1) for _, _, q in prepared)
     moments = [partial_moments(a, b, kmax) for a, b, _ in prepared]
@@ -162,24 +140,24 @@ def piece_moments(mu: F, sigma: F, pieces: list, narrow: bool = True,
         if nar is not None:
             is_narrow, lo, hi, coeffs, anchor = nar
             term = where(is_narrow, _gl_piece(mu, sigma, lo, hi, coeffs, anchor, None, gl), term)
-        mean = _add(mean, term)
+        mean = add(mean, term)
     if not want_var:
         return mean, None
     var = 0.0
     for (a, b, q), im, nar in zip(prepared, moments, narrow):
-        centred = [_add(q[0], _mul(-1.0, mean))] + q[1:]
+        centred = [add(q[0], mul(-1.0, mean))] + q[1:]
         term = sum_poly(poly_square(centred), im)
         if nar is not None:
             is_narrow, lo, hi, coeffs, anchor = nar
             term = where(is_narrow, _gl_piece(mu, sigma, lo, hi, coeffs, anchor, mean, gl), term)
-        var = _add(var, term)
+        var = add(var, term)
     return mean, var
 
 
 def sum_poly(q: list, im: list):
     total = 0.0
     for k, qk in enumerate(q):
-        total = _add(total, _mul(qk, im[k]))
+        total = add(total, mul(qk, im[k]))
     return total
 
 
