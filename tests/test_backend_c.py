@@ -29,7 +29,8 @@ GOLDEN = Path(__file__).parent / "golden"
 # The documented tolerance between C and the interpreter: numpy's and libm's transcendental
 # functions may differ in the last ulp and long chains amplify that a little (rtol 1e-11,
 # atol 1e-12). Monte-Carlo variances are E[f^2] - E[f]^2 over samples whose normals may
-# differ by an ulp, so they agree to 1e-10 of the squared scale of the values instead.
+# differ by an ulp, so they agree to 1e-10 of the squared scale of the values instead
+# (the scale capped at 1e150, where squares would overflow).
 # NaN and infinities must agree exactly.
 RTOL, ATOL = 1e-11, 1e-12
 
@@ -40,7 +41,9 @@ def assert_agree(a, b, msg="", mc=False):
     assert np.array_equal(np.isinf(a), np.isinf(b)) and np.array_equal(a[np.isinf(a)], b[np.isinf(b)]), msg
     atol = ATOL
     if mc and finite.any():
-        atol = 1e-10 * (1.0 + np.max(np.abs(b[finite])) ** 2)
+        # Past 1e150 the squares overflow (those lanes are inf in both); keep the bound finite.
+        scale = min(float(np.max(np.abs(b[finite]))), 1e150)
+        atol = 1e-10 * (1.0 + scale * scale)
     np.testing.assert_allclose(a[finite], b[finite], rtol=RTOL, atol=atol, err_msg=msg)
 
 
