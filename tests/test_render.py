@@ -128,3 +128,25 @@ def test_cli_render_errors(capsys, tmp_path):
     err = capsys.readouterr().err
     assert f"{bad}:1:21: error: 'shade' parameter 'colour' is not something a scene provides" in err
     assert main(["compare", str(tmp_path / "missing.png"), str(tmp_path / "x.png")]) == 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rule", ["gaussian", "dorn"])
+@pytest.mark.parametrize("shader", SHADERS)
+def test_smoothed_combinations_have_no_nan(shader, rule):
+    """BENCHMARK.md §13: g under all-gaussian and all-dorn has no NaN (dorn may overflow to
+    inf on curved geometry: its sigma rule for A/B is sigma_a/sigma_b)."""
+    from shd_backend_c.compile import evaluate_c
+    from shd_lang.rules.lower import LowerConfig, lower
+
+    x, y = full_view_points()
+    for geometry in GEOMETRIES:
+        for parallax in PARALLAX:
+            dag = program(shader, geometry, parallax)
+            sm = lower(dag, Schedule.uniform(rule), {"x": 0.5, "y": 0.5},
+                       LowerConfig(want_variance=False)).dag
+            for path in (1, 2):
+                out = evaluate_c(sm, {"x": x, "y": y, "t": 0.4, "path": float(path)})
+                assert not np.isnan(out).any(), f"{shader}_{parallax}@{geometry} path {path}"
+                if rule == "gaussian":
+                    assert np.isfinite(out).all(), f"{shader}_{parallax}@{geometry} path {path}"

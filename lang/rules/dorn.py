@@ -10,7 +10,7 @@ s_x / |a|; unary minus: s_x; every other op: the average of the non-zero input s
 """
 from __future__ import annotations
 
-from ..frag import F, where
+from ..frag import F, fmax, fmin, where
 from . import registry
 from .registry import LANGUAGE_OPS, rule
 from .schedule import RuleChoice
@@ -43,11 +43,25 @@ def dorn_sigma(ctx: NodeCtx) -> F | float:
     return total * (1.0 / len(nonzero)) if len(nonzero) > 1 else total
 
 
+BIG = 1.7976931348623157e308  # the largest double
+
+
 @rule("dorn", *[op for op in LANGUAGE_OPS if op not in _NO_DORN])
 def dorn(ctx: NodeCtx) -> Stat:
-    """Gaussian-table mean with rho = 0 and propagated sigmas; sigma by Dorn's table."""
+    """Gaussian-table mean with rho = 0 and propagated sigmas; sigma by Dorn's table.
+
+    Dorn's sigma of A/B (s_a / s_b) makes sigmas explode through ray normalisation on curved
+    geometry, and the moments of high powers then overflow. Results saturate deliberately
+    at the largest double (SMOOTHING.md §1.4), so that an overflow stays a huge value and
+    never becomes inf - inf or 0 * inf = NaN further down; a mean that is already NaN from
+    such an overflow inside the rule saturates the same way (it is meaningless either way,
+    and a NaN would poison every pixel it reaches)."""
     base = registry.get(ctx.node.op, "gaussian") or registry.get(ctx.node.op, "box")
     inner = NodeCtx(ctx.lower, ctx.nid, ctx.node, ctx.args, RuleChoice(base.name, ()))
-    mean = base.fn(inner).mean
+    raw = base.fn(inner).mean
+    # A NaN here is inf - inf or 0 * inf from an overflow upstream: saturate it too.
+    mean = where(raw.ap("eq", raw), fmin(fmax(raw, -BIG), BIG), BIG)
     sigma = dorn_sigma(ctx)
-    return Stat(mean, sigma * sigma)
+    var = sigma * sigma
+    var = var if isinstance(var, F) else ctx.const(var)
+    return Stat(mean, where(var >= 0.0, fmin(var, BIG), BIG))

@@ -210,7 +210,9 @@ def clark_max(ctx: NodeCtx, a: Stat, c: Stat, theta: F) -> Stat:
     e2 = (ma * ma + a.v) * pa + (mb * mb + c.v) * pb + (ma + mb) * theta * dens
     larger_var = where(a_larger, a.v if a.random else ctx.const(0.0),
                        c.v if c.random else ctx.const(0.0))
-    mean = where(theta > 0.0, e + shift, shift)
+    # E max(A, B) >= max(mu_a, mu_b) (max is convex): enforcing it keeps a rounding error
+    # from taking the mean of, say, max(x, 0) below 0, where a sqrt downstream gives NaN.
+    mean = where(theta > 0.0, fmax(e, 0.0) + shift, shift)
     var = where(theta > 0.0, fmax(e2 - e * e, 0.0), larger_var)
     return Stat(mean, var)
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from ..frag import F, Phi, cos, exp, fmax, phi, sin, where
+from ..frag import F, Phi, cos, exp, fmax, fmin, phi, sin, where
 from .gaussian_arith import RHO_PARAM, clark_max
 from .pieces import piece_moments
 from .registry import rule
@@ -127,6 +127,7 @@ def clamp_rule(ctx: NodeCtx) -> Stat:
         (None, lo.mean, [lo.mean], 0.0), (lo.mean, hi.mean, [0.0, 1.0], 0.0),
         (hi.mean, None, [hi.mean], 0.0)])
     ordered = lo.mean <= hi.mean
+    mean = fmin(fmax(mean, lo.mean), hi.mean)  # exact in [lo, hi]; rounding must not leave it
     return Stat(where(ordered, mean, hi.mean), where(ordered, var, 0.0))
 
 
