@@ -58,6 +58,13 @@ def _floats(ctx: Ctx, name: str, args: list[Value], spans: list[Span],
     return out
 
 
+def _float_args(ctx: Ctx, name: str, args, spans, call: Span, counts) -> list[Value] | None:
+    """Arity, then float/vector argument checks: the start of most handlers."""
+    if not _arity(ctx, name, args, call, counts):
+        return None
+    return _floats(ctx, name, args, spans, call)
+
+
 def _result_type(args: list[Value]) -> Type:
     return next((v.type for v in args if v.type.is_vector), FLOAT)
 
@@ -74,9 +81,7 @@ def _map(opname: str, counts: tuple[int, ...]) -> Handler:
 
 
 def _atan(ctx, args, spans, call):
-    if not _arity(ctx, "atan", args, call, (1, 2)):
-        return ERR
-    fl = _floats(ctx, "atan", args, spans, call)
+    fl = _float_args(ctx, "atan", args, spans, call, (1, 2))
     if fl is None:
         return ERR
     return lanewise(ctx.b, "atan" if len(fl) == 1 else "atan2", fl, _result_type(fl), call)
@@ -87,9 +92,7 @@ def _arith(ctx: Ctx, opname: str, a: Value, c: Value, span: Span) -> Value:
 
 
 def _mix(ctx, args, spans, call):
-    if not _arity(ctx, "mix", args, call, (3,)):
-        return ERR
-    fl = _floats(ctx, "mix", args, spans, call)
+    fl = _float_args(ctx, "mix", args, spans, call, (3,))
     if fl is None:
         return ERR
     x, y, t = fl
@@ -107,9 +110,7 @@ def dot_lanes(ctx: Ctx, a: Value, c: Value, span: Span) -> Value:
 
 
 def _same_width(ctx: Ctx, name: str, args, spans, call, count: int) -> list[Value] | None:
-    if not _arity(ctx, name, args, call, (count,)):
-        return None
-    fl = _floats(ctx, name, args, spans, call)
+    fl = _float_args(ctx, name, args, spans, call, (count,))
     if fl is None:
         return None
     if len({v.type for v in fl}) > 1:
@@ -165,9 +166,7 @@ def _cross(ctx, args, spans, call):
 
 def _scaled(factor: float, name: str) -> Handler:
     def handler(ctx, args, spans, call):
-        if not _arity(ctx, name, args, call, (1,)):
-            return ERR
-        fl = _floats(ctx, name, args, spans, call)
+        fl = _float_args(ctx, name, args, spans, call, (1,))
         if fl is None:
             return ERR
         k = Value(FLOAT, (ctx.b.const(factor),))
@@ -177,9 +176,7 @@ def _scaled(factor: float, name: str) -> Handler:
 
 def _round(ctx, args, spans, call):
     """round(x) = floor(x + 0.5): halves round up (GLSL leaves the direction open)."""
-    if not _arity(ctx, "round", args, call, (1,)):
-        return ERR
-    fl = _floats(ctx, "round", args, spans, call)
+    fl = _float_args(ctx, "round", args, spans, call, (1,))
     if fl is None:
         return ERR
     half = Value(FLOAT, (ctx.b.const(0.5),))
@@ -188,9 +185,7 @@ def _round(ctx, args, spans, call):
 
 def _trunc(ctx, args, spans, call):
     """trunc(x) = sign(x) * floor(|x|): rounds toward zero."""
-    if not _arity(ctx, "trunc", args, call, (1,)):
-        return ERR
-    fl = _floats(ctx, "trunc", args, spans, call)
+    fl = _float_args(ctx, "trunc", args, spans, call, (1,))
     if fl is None:
         return ERR
     x = fl[0]
