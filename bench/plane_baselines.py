@@ -89,7 +89,7 @@ def main() -> None:
             "command": "python bench/plane_baselines.py", "machine": machine,
             "frame": "plane, parallax none, path 1, t = 0, 480x320; ground truth 1000 samples"}
     (out / "plane_baselines.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
-    lines = [f"# Plane baselines (issue 5)", "",
+    lines = ["# Plane baselines (issue 5)", "",
              f"Commit `{commit}`, {meta['date']}, `{meta['command']}`.",
              f"Machine: {machine['cpu']}, {machine['cores']} cores; {machine['compiler']}; "
              f"flags `{machine['flags']}`.", f"Frame: {meta['frame']}.", "",

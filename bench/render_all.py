@@ -25,7 +25,7 @@ def main() -> None:
     args = ap.parse_args()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                             text=True).stdout.strip()
-    lines = [f"# All 63 programs at 480x320 (plain, C, 1 thread, t = 0.4)", "",
+    lines = ["# All 63 programs at 480x320 (plain, C, 1 thread, t = 0.4)", "",
              f"Commit `{commit}`; `python bench/render_all.py`. Frame time of one run after a "
              "warm-up, in this process (not the isolated protocol of the baselines).", "",
              "| program | path 1 ms | path 2 ms | finite | hit fraction (path 1) |",

@@ -1,8 +1,6 @@
 """`shd render` and `shd compare`."""
 from __future__ import annotations
 
-import os
-import time
 from pathlib import Path
 
 import numpy as np

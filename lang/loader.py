@@ -75,7 +75,7 @@ def load_program(text: str, file: str, sources: SourceMap | None = None) -> tupl
                 try:
                     child = parse(read_source(target), display_name(target), sources)
                 except CompileError as exc:
-                    note = Note(f"in the module imported here", item.span)
+                    note = Note("in the module imported here", item.span)
                     errors.extend(replace(d, notes=d.notes + (note,)) for d in exc.diagnostics)
                     continue
                 stack.append((child, target, iter(child.items)))

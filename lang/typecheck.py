@@ -22,8 +22,8 @@ from .builtins import BUILTINS
 from .dag import Dag, DagBuilder, InputDecl, NodeId
 from .diagnostics import CompileError, Diagnostic, Note, SourceMap, Span
 from .exprs import ExprChecker, suggest, swizzle_indices
-from .types import BOOL, BY_NAME, ERROR, FLOAT, INT, VOID, Type, vec_of
-from .values import ERR, Value, as_float, int_value, is_constant, lanewise, select_value
+from .types import BOOL, BY_NAME, ERROR, INT, VOID, Type, vec_of
+from .values import ERR, Value, as_float, int_value, is_constant, select_value
 
 MAX_UNROLL = 10_000  # iterations of one loop
 MAX_CALL_DEPTH = 200

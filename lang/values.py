@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from .dag import DagBuilder, NodeId
 from .diagnostics import Span
-from .types import BOOL, ERROR, FLOAT, INT, Type, vec_of
+from .types import BOOL, ERROR, FLOAT, INT, Type
 
 
 @dataclass(frozen=True)
@@ -64,9 +64,5 @@ def select_value(b: DagBuilder, cond: NodeId, a: Value, other: Value, span: Span
     return Value(a.type, lanes)
 
 
-def width_type(lanes: int) -> Type:
-    return vec_of(lanes)
-
-
 __all__ = ["Value", "ERR", "int_value", "const_float", "as_float", "is_constant", "lanewise",
-           "select_value", "width_type", "BOOL", "FLOAT"]
+           "select_value", "BOOL", "FLOAT"]

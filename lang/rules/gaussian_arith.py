@@ -5,8 +5,6 @@ sampled; the same node on both sides is exactly rho = 1). Formulas: SMOOTHING.md
 """
 from __future__ import annotations
 
-import math
-
 from ..frag import F, Phi, cos, exp, expm1, fmax, phi, sin, sqrt, where
 from .registry import RHO, rule
 from .stat import NodeCtx, Stat

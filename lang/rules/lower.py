@@ -13,14 +13,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import reduce
 from typing import Mapping
 
 import numpy as np
 
 from ..dag import Dag, DagBuilder, Node, NodeId
 from ..diagnostics import CompileError, Diagnostic, Note
-from ..frag import F, fmax, sqrt, where
-from ..ops import OPS
+from ..frag import F, add, fmax, mul, sqrt, where
 from . import registry
 from .mc import build_region, mc_groups
 from .schedule import RuleChoice, Schedule
@@ -142,9 +142,9 @@ class Lowerer:
         if rho == "affine":
             ga, gb = self.grad(ctx.node.args[i]), self.grad(ctx.node.args[j])
             s2 = [s * s for _, _, s in self.random_lanes]
-            num = sum_f(self.b, [x * y * w for x, y, w in zip(ga, gb, s2)])
-            den = sum_f(self.b, [x * x * w for x, w in zip(ga, s2)]) * sum_f(
-                self.b, [y * y * w for y, w in zip(gb, s2)])
+            num = total([mul(mul(x, y), w) for x, y, w in zip(ga, gb, s2)])
+            den = mul(total([mul(mul(x, x), w) for x, w in zip(ga, s2)]),
+                      total([mul(mul(y, y), w) for y, w in zip(gb, s2)]))
             if isinstance(num, float) and num == 0.0:
                 return 0.0
             if isinstance(den, float) and isinstance(num, float):
@@ -309,14 +309,9 @@ class Lowerer:
         return s
 
 
-def sum_f(b: DagBuilder, terms: list) -> F | float:
-    """Sum of F values and floats, skipping exact zeros."""
-    total: F | float = 0.0
-    for t in terms:
-        if isinstance(t, float) and t == 0.0:
-            continue
-        total = t if (isinstance(total, float) and total == 0.0) else total + t
-    return total
+def total(terms: list) -> F | float:
+    """Sum of F values and floats; exact zeros build no node."""
+    return reduce(add, terms, 0.0)
 
 
 def lower(dag: Dag, schedule: Schedule, sigmas: Mapping[str, object],

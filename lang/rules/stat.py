@@ -57,10 +57,6 @@ class NodeCtx:
         s = self.args[i]
         return s.mean.value if (s.var is None and s.mean.is_const) else None
 
-    def plain(self, i: int) -> F:
-        """Argument i of the unsmoothed program, evaluated at the input means."""
-        return F(self.lower.b, self.node.args[i])
-
     def cov(self, i: int, j: int) -> F | float:
         """Cov(arg i, arg j) under the choice's `rho` parameter (zero, affine or sampled)."""
         return self.lower.covariance(self, i, j, self.param("rho", "zero"))

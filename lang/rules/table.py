@@ -1,7 +1,6 @@
 """The per-op rule table, generated from the registry (README and `shd rules` show it)."""
 from __future__ import annotations
 
-from ..ops import OPS
 from . import registry
 
 COLUMNS = ["exact", "gaussian", "dorn", "box", "tent", "truncated", "mc"]
