@@ -31,12 +31,15 @@ def _unary_params():
     return out
 
 
-@pytest.mark.parametrize("case,rule,sigma", _unary_params())
-def test_unary(case, rule, sigma):
-    points = run_case(case, rule, sigma)
+def assert_points_pass(case, points):
     fails = [p.msg for p in points if p.msg]
     assert not fails, f"{len(fails)}/{len(points)} points fail ({case.tol.why}; {case.note}):\n" + \
         "\n".join(fails)
+
+
+@pytest.mark.parametrize("case,rule,sigma", _unary_params())
+def test_unary(case, rule, sigma):
+    assert_points_pass(case, run_case(case, rule, sigma))
 
 
 def _binary_params():
@@ -52,7 +55,4 @@ def _binary_params():
 
 @pytest.mark.parametrize("case,rule,sig", _binary_params())
 def test_binary(case, rule, sig):
-    points = run_case2(case, rule, sig)
-    fails = [p.msg for p in points if p.msg]
-    assert not fails, f"{len(fails)}/{len(points)} points fail ({case.tol.why}; {case.note}):\n" + \
-        "\n".join(fails)
+    assert_points_pass(case, run_case2(case, rule, sig))
