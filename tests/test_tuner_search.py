@@ -1,0 +1,226 @@
+"""The genetic search with a fake evaluator (no gcc): genome, operators, Pareto ranks,
+determinism, the archive and resuming."""
+import json
+import math
+
+import pytest
+
+from shd_lang.compile import compile_source
+from shd_lang.rules.lower import LowerConfig, lower
+from shd_tuner.archive import Archive, Fitness
+from shd_tuner.genome import FAMILIES, Gene, GeneSpace, genome_key, parse_genome
+from shd_tuner.pareto import frontier, ranks
+from shd_tuner.search import Search, SearchConfig
+
+SRC = """
+float main(float x, float y, float t) {
+  float a = sin(x * 3.0 + t) * y;
+  float b = fract(a / (y * y + 1.0));
+  float c = select(b < 0.5, floor(x), abs(y - x));
+  return sqrt(c * c + 1.0) + b * exp(-a * a) + cos(t);
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def dag():
+    return compile_source(SRC)
+
+
+@pytest.fixture(scope="module")
+def space(dag):
+    return GeneSpace.of(dag, {"x", "y"})
+
+
+class FakeEvaluator:
+    """A deterministic cost model: time grows with rule cost, error shrinks with it, with a
+    per-node weight so positions matter. Genes whose family name is in `fail` fail."""
+
+    COST = {"exact": 1.0, "dorn": 2.0, "gaussian": 4.0}
+    ERR = {"exact": 1.0, "dorn": 0.6, "gaussian": 0.25}
+
+    def __init__(self, fail: str | None = None):
+        self.calls: list[str] = []
+        self.fail = fail
+
+    def evaluate(self, genomes):
+        out = []
+        for g in genomes:
+            key = genome_key(g)
+            self.calls.append(key)
+            if self.fail and any(x.family == self.fail for x in g[:2]):
+                out.append(Fitness.failed("fake build error"))
+                continue
+            t = e = 0.0
+            for i, x in enumerate(g):
+                w = 1.0 + (i * 7919 % 13) / 13.0
+                cost = x.n * 0.6 if x.family == "mc" else self.COST[x.family]
+                err = 0.5 / math.sqrt(x.n) if x.family == "mc" else self.ERR[x.family]
+                err *= {"zero": 1.0, "affine": 0.9, "sampled": 0.95}[x.rho]
+                t += cost * w
+                e += err * w
+            out.append(Fitness(t, e / len(g)))
+        return out
+
+
+def run(space, archive=None, evaluator=None, **kw):
+    cfg = SearchConfig(**{"population": 12, "generations": 5, "seed": 7, **kw})
+    ev = evaluator or FakeEvaluator()
+    s = Search(space, cfg, ev, archive if archive is not None else Archive())
+    return s, s.run(), ev
+
+
+def test_gene_space_is_post_order_and_skips_constant_nodes(dag, space):
+    index = {nid: i for i, nid in enumerate(space.nodes)}
+    for i, nid in enumerate(space.nodes):
+        for k in space.children[i]:
+            assert k < i  # children first
+        assert dag.nodes[nid].op != "input"
+    # cos(t) depends on no random input: it carries no gene
+    cos = [nid for nid, n in dag.nodes.items() if n.op == "cos"]
+    assert cos and all(nid not in index for nid in cos)
+    assert len(space) > 10
+
+
+def test_genes_round_trip_and_are_canonical(space):
+    for fam in FAMILIES:
+        for rho in ("zero", "affine", "sampled"):
+            g = space.uniform(Gene(fam, rho, 8 if fam == "mc" else 0))
+            assert parse_genome(genome_key(g)) == g
+            for i, gene in enumerate(g):
+                if fam not in space.takes_rho[i]:
+                    assert gene.rho == "zero"
+    assert space.canonical(0, Gene("exact", "zero", 16)).n == 0
+    with pytest.raises(ValueError):
+        Gene.parse("q")
+
+
+def test_every_schedule_the_operators_make_lowers(dag, space):
+    s = Search(space, SearchConfig(population=8, generations=2, seed=3), FakeEvaluator(), Archive())
+    pts = {"x": [[1.0, 2.0]], "y": [[0.5, -1.0]], "t": [[0.1, 0.2]]}
+    cfg = LowerConfig(sample_points=pts, samples_per_point=64)
+    made = [space.uniform(Gene(f, "affine", 4)) for f in FAMILIES]
+    for _ in range(20):
+        made.append(s.crossover(s.rng.choice(made), s.rng.choice(made)))
+        made.append(s.mutate(s.rng.choice(made)))
+    for g in made:
+        assert len(g) == len(space)
+        assert all(space.canonical(i, x) == x for i, x in enumerate(g))
+        lower(dag, space.schedule(g), {"x": 0.5, "y": 0.5}, cfg)  # raises on a bad choice
+
+
+def test_crossover_copies_a_window_of_the_other_parent(space):
+    s = Search(space, SearchConfig(population=8, generations=2, seed=1), FakeEvaluator(), Archive())
+    a, b = space.uniform(Gene("exact")), space.uniform(Gene("dorn"))
+    for _ in range(30):
+        child = s.crossover(a, b)
+        fams = "".join("a" if x == a[0] else "b" for x in child)
+        # one contiguous run of one parent inside the other
+        inner = fams.strip(fams[0])
+        assert len(set(inner)) <= 1 and fams[0] != (inner[:1] or "?")
+
+
+def test_mutation_changes_a_window_or_a_subtree(space):
+    s = Search(space, SearchConfig(population=8, generations=2, seed=5), FakeEvaluator(), Archive())
+    a = space.uniform(Gene("exact"))
+    for _ in range(40):
+        m = s.mutate(a)
+        changed = [i for i in range(len(a)) if m[i] != a[i]]
+        if not changed:
+            continue  # the fresh gene may equal the old one
+        contiguous = changed == list(range(changed[0], changed[-1] + 1)) and len(changed) <= 4
+        subtree = any(set(changed) <= set(space.subtree(i)) for i in range(len(space)))
+        assert contiguous or subtree
+
+
+def test_frontier_and_ranks_follow_the_spec():
+    pts = [(1.0, 5.0, 0), (2.0, 3.0, 1), (2.0, 4.0, 2), (3.0, 3.0, 3), (0.5, math.nan, 4),
+           (4.0, 1.0, 5)]
+    assert frontier(pts) == [0, 1, 5]
+    r = ranks(pts)
+    assert r[0] == r[1] == r[5] == 0 and r[2] == 1 and r[3] == 1 and r[4] == 2
+
+
+def test_search_is_reproducible_under_a_seed(space):
+    _, out1, ev1 = run(space)
+    _, out2, ev2 = run(space)
+    assert ev1.calls == ev2.calls and out1.complete and out1.generations_done == 5
+    _, _, ev3 = run(space, seed=8)
+    assert ev3.calls != ev1.calls
+
+
+def test_initial_population_holds_the_uniform_individuals(space):
+    s, _, ev = run(space, population=12, generations=1)
+    first = [parse_genome(k) for k in ev.calls[:8]]
+    assert first[:3] == [space.uniform(Gene(f)) for f in ("exact", "dorn", "gaussian")]
+    assert first[3:8] == [space.uniform(Gene("mc", "zero", n)) for n in (2, 4, 8, 16, 32)]
+    assert len(set(ev.calls)) == len(ev.calls) == 12
+
+
+def test_the_archive_frontier_never_gets_worse(space):
+    seen = []
+
+    def progress(p):
+        seen.append((p.evaluated, p.best_error))
+
+    s = Search(space, SearchConfig(population=12, generations=6, seed=4), FakeEvaluator(),
+               Archive(), progress=progress)
+    s.run()
+    bests = [b for _, b in seen if b is not None]
+    assert bests == sorted(bests, reverse=True)
+    # every earlier frontier point is dominated by (or on) the final frontier
+    final = [(r.fitness.time, r.fitness.error) for r in s.frontier_records()]
+    for r in s.records():
+        assert any(t <= r.fitness.time and e <= r.fitness.error for t, e in final)
+
+
+def test_failures_are_archived_with_their_reason(space):
+    s, _, _ = run(space, evaluator=FakeEvaluator(fail="dorn"))
+    failed = [r for r in s.records() if not r.fitness.ok]
+    assert failed and all(r.fitness.reason == "fake build error" for r in failed)
+    assert all(not r.fitness.ok or r.fitness.time < 1e6 for r in s.frontier_records())
+
+
+def test_restricted_rules_stay_restricted(space):
+    s, _, ev = run(space, families=("exact", "dorn"), rhos=("zero",), name="dorn")
+    for k in ev.calls:
+        assert {g.family for g in parse_genome(k)} <= {"exact", "dorn"}
+
+
+def test_archive_resume_replays_and_continues(space, tmp_path):
+    path = tmp_path / "archive.jsonl"
+    _, full, ev_full = run(space, archive=Archive(tmp_path / "full.jsonl"))
+    # an interrupted run: the clock runs out after three batches
+    ticks = iter(range(1000))
+    s = Search(space, SearchConfig(population=12, generations=5, seed=7), FakeEvaluator(),
+               Archive(path), deadline=3, clock=lambda: next(ticks))
+    part = s.run()
+    assert not part.complete and 0 < part.evaluated < full.evaluated
+    # resume from the file: nothing evaluated twice, and the same run in the end
+    ev = FakeEvaluator()
+    resumed = Search(space, SearchConfig(population=12, generations=5, seed=7), ev, Archive(path))
+    out = resumed.run()
+    assert out.complete and out.new == full.evaluated - part.evaluated
+    assert ev.calls == ev_full.calls[part.evaluated:]
+    assert [r.genome for r in Archive(path).records] == ev_full.calls
+
+
+def test_archive_drops_a_torn_last_line(tmp_path):
+    path = tmp_path / "a.jsonl"
+    a = Archive(path)
+    a.add("ours", "e,e", 0, Fitness(1.0, 0.5))
+    a.add("ours", "d,d", 0, Fitness.failed("boom"))
+    with path.open("a") as fh:
+        fh.write('{"search": "ours", "id": 2, "gen')
+    b = Archive(path)
+    assert [r.genome for r in b.records] == ["e,e", "d,d"] and b.warnings
+    assert not b.get("ours", "d,d").fitness.ok and b.get("ours", "d,d").fitness.reason == "boom"
+    b.add("ours", "g,g", 1, Fitness(2.0, 0.1))
+    assert [json.loads(x)["genome"] for x in path.read_text().splitlines()] == ["e,e", "d,d", "g,g"]
+
+
+def test_out_of_time_is_not_raised_to_the_caller(space):
+    s = Search(space, SearchConfig(population=8, generations=3), FakeEvaluator(), Archive(),
+               deadline=0.0, clock=lambda: 1.0)
+    out = s.run()
+    assert out.evaluated == 0 and not out.complete

@@ -1,0 +1,224 @@
+"""The genetic search over schedules (BENCHMARK.md §10).
+
+Assumes an `Evaluator` that turns a batch of genomes into fitnesses (time, error). Guarantees:
+one seeded generator drives every random choice, so given the same fitness values a run is
+the same run; every evaluated genome goes into the archive (failures included); genomes
+already in the archive are not evaluated again, which is how a tune resumes — the search is
+replayed from the start against the archive and picks up where the archive ends. A
+wall-clock deadline is checked between evaluation batches; the frontier is always taken from
+the archive, so a search stopped early still has one.
+"""
+from __future__ import annotations
+
+import random
+import time
+from dataclasses import dataclass
+from typing import Callable, Protocol, Sequence
+
+from .archive import Archive, Fitness, Record
+from .genome import FAMILIES, MC_COUNTS, RHOS, Gene, Genome, GeneSpace, genome_key
+from .pareto import frontier, ranks
+
+
+class Evaluator(Protocol):
+    def evaluate(self, genomes: Sequence[Genome]) -> list[Fitness]: ...
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    name: str = "ours"
+    families: tuple[str, ...] = FAMILIES
+    rhos: tuple[str, ...] = RHOS
+    counts: tuple[int, ...] = MC_COUNTS
+    population: int = 40
+    generations: int = 20
+    seed: int = 2
+    tries: int = 100  # draws for an unseen genome before a seen one is accepted
+    batch: int = 8  # genomes per evaluator call; the deadline is checked between calls
+
+    def check(self) -> None:
+        bad = [f for f in self.families if f not in FAMILIES]
+        if bad or not self.families:
+            raise ValueError(f"rule families must be among {', '.join(FAMILIES)}")
+        if self.population < 4 or self.generations < 1:
+            raise ValueError("the population needs at least 4 and the generations at least 1")
+
+
+@dataclass
+class Progress:
+    search: str
+    generation: int  # the one being evaluated, 0-based
+    generations: int
+    evaluated: int  # archive records of this search
+    new: int  # of which evaluated in this run (not replayed)
+    best_error: float | None
+    frontier_size: int
+
+
+@dataclass
+class Outcome:
+    generations_done: int
+    complete: bool  # all generations ran (not stopped by the deadline)
+    evaluated: int
+    new: int
+
+
+class OutOfTime(Exception):
+    pass
+
+
+class Search:
+    def __init__(self, space: GeneSpace, config: SearchConfig, evaluator: Evaluator,
+                 archive: Archive, deadline: float | None = None,
+                 progress: Callable[[Progress], None] | None = None,
+                 clock: Callable[[], float] = time.monotonic):
+        config.check()
+        self.space, self.config, self.evaluator, self.archive = space, config, evaluator, archive
+        self.deadline, self.progress, self.clock = deadline, progress, clock
+        self.rng = random.Random(config.seed)
+        self.seen: set[str] = set()
+        self.new = 0
+        self.generation = 0
+        self.uniforms = self._uniforms()
+        self.pool = self._pool()
+
+    # ---- the initial population ---------------------------------------------------------------
+    def _uniforms(self) -> list[Genome]:
+        out: list[Genome] = []
+        for fam in self.config.families:
+            for n in (self.config.counts if fam == "mc" else (0,)):
+                g = self.space.uniform(Gene(fam, "zero", n))
+                if g not in out:
+                    out.append(g)
+        return out
+
+    def _pool(self) -> list[Genome]:
+        """Initial guesses weighted so each family is equally likely: x5, or x1 per mc count."""
+        pool = []
+        for fam in self.config.families:
+            if fam == "mc":
+                pool += [self.space.uniform(Gene("mc", "zero", n)) for n in self.config.counts]
+            else:
+                pool += [self.space.uniform(Gene(fam))] * 5
+        return pool
+
+    # ---- operators ------------------------------------------------------------------------------
+    def crossover(self, a: Genome, b: Genome) -> Genome:
+        if self.rng.random() < 0.5:
+            a, b = b, a
+        n = len(a)
+        if n < 2:
+            return b
+        lo, hi = sorted(self.rng.sample(range(n), 2))
+        return a[:lo] + b[lo:hi + 1] + a[hi + 1:]
+
+    def mutate(self, a: Genome) -> Genome:
+        n = len(a)
+        if n == 0:
+            return a
+        c = self.config
+        fresh = Gene(self.rng.choice(c.families), self.rng.choice(c.rhos),
+                     self.rng.choice(c.counts))
+        if self.rng.random() < 0.5:
+            where = self.space.subtree(self.rng.randrange(n))
+        else:
+            width = min(self.rng.choice((1, 2, 4)), n)
+            start = self.rng.randrange(n - width + 1)
+            where = range(start, start + width)
+        out = list(a)
+        for i in where:
+            out[i] = self.space.canonical(i, fresh)
+        return tuple(out)
+
+    def tournament(self, population: list[Genome], rank: dict[int, int]) -> Genome:
+        picks = self.rng.sample(range(len(population)), min(4, len(population)))
+        best = min(rank[i] for i in picks)
+        return population[self.rng.choice([i for i in picks if rank[i] == best])]
+
+    def _unseen(self, make: Callable[[], Genome], taken: set[str]) -> Genome:
+        g = make()
+        for _ in range(self.config.tries - 1):
+            if genome_key(g) not in self.seen and genome_key(g) not in taken:
+                break
+            g = make()
+        taken.add(genome_key(g))
+        return g
+
+    # ---- evaluation -----------------------------------------------------------------------------
+    def _evaluate(self, genomes: list[Genome]) -> list[Fitness]:
+        keys = [genome_key(g) for g in genomes]
+        todo = [k for k in dict.fromkeys(keys) if self.archive.get(self.config.name, k) is None]
+        by_key = {k: g for k, g in zip(keys, genomes)}
+        self._report()
+        for start in range(0, len(todo), self.config.batch):
+            if self.deadline is not None and self.clock() >= self.deadline:
+                raise OutOfTime
+            chunk = todo[start:start + self.config.batch]
+            for k, fit in zip(chunk, self.evaluator.evaluate([by_key[k] for k in chunk])):
+                self.archive.add(self.config.name, k, self.generation, fit)
+                self.new += 1
+            self._report()
+        self.seen.update(keys)
+        return [self.archive.get(self.config.name, k).fitness for k in keys]
+
+    def records(self) -> list[Record]:
+        return self.archive.of(self.config.name)
+
+    def frontier_records(self) -> list[Record]:
+        recs = self.records()
+        by_id = {r.id: r for r in recs}
+        return [by_id[i] for i in frontier([(r.fitness.time, r.fitness.error, r.id)
+                                            for r in recs if r.fitness.ok])]
+
+    def _report(self) -> None:
+        if self.progress is None:
+            return
+        recs = self.records()
+        front = self.frontier_records()
+        ok = [r.fitness.error for r in recs if r.fitness.ok]
+        self.progress(Progress(self.config.name, self.generation, self.config.generations,
+                               len(recs), self.new, min(ok) if ok else None, len(front)))
+
+    # ---- the loop -------------------------------------------------------------------------------
+    def run(self) -> Outcome:
+        c = self.config
+        done = 0
+        try:
+            population = list(self.uniforms[:c.population])
+            taken = {genome_key(g) for g in population}
+            while len(population) < c.population:
+                population.append(self._unseen(lambda: self.crossover(
+                    self.rng.choice(self.pool), self.rng.choice(self.pool)), taken))
+            fits = self._evaluate(population)
+            done = 1
+            n_elite = round(0.25 * c.population)
+            n_cross = round(0.2 * c.population)
+            n_guess = round(0.2 * c.population)
+            n_mut = c.population - n_elite - n_cross - n_guess
+            for gen in range(1, c.generations):
+                self.generation = gen
+                pts = [(f.time, f.error, i) for i, f in enumerate(fits)]
+                rank = ranks(pts)
+                tie = [self.rng.random() for _ in population]
+                order = sorted(range(len(population)), key=lambda i: (rank[i], tie[i]))
+                elite = [population[i] for i in order[:n_elite]]
+                taken = {genome_key(g) for g in elite}
+                children = []
+                for _ in range(n_cross):
+                    children.append(self._unseen(lambda: self.crossover(
+                        self.tournament(population, rank), self.tournament(population, rank)),
+                        taken))
+                for _ in range(n_guess):
+                    children.append(self._unseen(lambda: self.crossover(
+                        self.tournament(population, rank), self.rng.choice(self.pool)), taken))
+                for _ in range(n_mut):
+                    children.append(self._unseen(
+                        lambda: self.mutate(self.tournament(population, rank)), taken))
+                population = elite + children
+                fits = self._evaluate(population)
+                done = gen + 1
+        except OutOfTime:
+            self._report()
+            return Outcome(done, False, len(self.records()), self.new)
+        self._report()
+        return Outcome(done, True, len(self.records()), self.new)
