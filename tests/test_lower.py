@@ -162,6 +162,14 @@ def test_sampled_rho_needs_and_uses_points():
     aff = lower(dag, Schedule.uniform("gaussian:rho=affine"), {"x": 0.1})
     v1, v2 = evaluate(sm.dag, {"x": 0.7})[:, 0], evaluate(aff.dag, {"x": 0.7})[:, 0]
     assert v1 == pytest.approx(v2, rel=1e-6)  # affine operands: rho = 1 exactly either way
+    # a precomputed table is used as is (here: rho = 0 everywhere, so it matches rho=zero)
+    mul = next(nid for nid, n in dag.nodes.items() if n.op == "mul" and len(set(n.args)) == 2
+               and all(dag.nodes[a].op != "const" for a in n.args))
+    table = LowerConfig(rho_table={(mul, 0, 1): 0.0, (mul, 1, 0): 0.0})
+    zero = lower(dag, Schedule.uniform("gaussian:rho=zero"), {"x": 0.1})
+    tab = lower(dag, Schedule.uniform("gaussian:rho=sampled"), {"x": 0.1}, table)
+    v3, v4 = evaluate(tab.dag, {"x": 0.7})[:, 0], evaluate(zero.dag, {"x": 0.7})[:, 0]
+    assert v3 == pytest.approx(v4, rel=1e-12) and v3[1] != pytest.approx(v1[1], rel=1e-3)
 
 
 def test_bad_rule_names_and_params():

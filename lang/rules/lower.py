@@ -38,6 +38,9 @@ class LowerConfig:
     # Representative input values {name: array (lanes, J)} for rho=sampled estimation.
     sample_points: Mapping[str, np.ndarray] | None = None
     samples_per_point: int = 512
+    # Or the estimate itself, {(node id, i, j): rho}, made once (the tuner lowers many
+    # schedules of one program and estimates once: sampled.estimate_correlations).
+    rho_table: Mapping[tuple, float] | None = None
     seed: int = 0  # Monte-Carlo streams: different seeds give independent samples
     any_mc_size: bool = False  # allow mc:N for any N >= 1 (ground truth, supersampling)
 
@@ -161,7 +164,9 @@ class Lowerer:
         from .sampled import estimate_correlations
 
         if self._rho_cache is None:
-            if self.config.sample_points is None:
+            if self.config.rho_table is not None:
+                self._rho_cache = dict(self.config.rho_table)
+            elif self.config.sample_points is None:
                 self.errors.append(_choice_error(self.dag, nid, "rho=sampled needs sample points "
                                                  "(representative input values) to estimate from"))
                 self._rho_cache = {}
