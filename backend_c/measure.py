@@ -4,13 +4,23 @@ A crash (say a segfault) or a hang in generated code costs one measurement, reco
 failure with its reason, never the caller: the worker is killed or found dead, a fresh one
 is started, and the next measurement works. Timing is the minimum of k runs after a warm-up,
 reported in seconds per point.
+
+The worker is a plain subprocess (`python -m shd_backend_c.measure_worker`, see there), not a
+multiprocessing child, so a pool also works inside daemonic processes such as Dask workers.
+It talks to the pool over two pipes and inherits no other file descriptors; its stdin is
+/dev/null and both its stdout and stderr go to the caller's stderr, so a chatty program can
+neither fill a pipe nobody reads nor mix into the caller's stdout. Every worker is reaped;
+one still running when the pool is garbage-collected or the interpreter exits is killed.
 """
 from __future__ import annotations
 
-import multiprocessing as mp
+import os
 import signal
-import time
+import subprocess
+import sys
+import weakref
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
 
 import numpy as np
 
@@ -37,51 +47,35 @@ class Job:
     want_outputs: bool = False
 
 
-def _serve(conn) -> None:
-    from .load import Program
-
-    loaded: dict[str, Program] = {}
-    while True:
-        try:
-            job = conn.recv()
-        except EOFError:
-            return
-        if job is None:
-            return
-        try:
-            prog = loaded.get(job.lib_path)
-            if prog is None:
-                prog = loaded[job.lib_path] = Program(job.lib_path, job.layout)
-            n = job.varying.shape[1]
-            out = np.empty((job.layout.outputs, n))
-            for _ in range(job.warmup):
-                prog.run(job.varying, job.uniform, 0, job.threads, out)
-            best = float("inf")
-            for _ in range(max(1, job.repeats)):
-                start = time.perf_counter()
-                prog.run(job.varying, job.uniform, 0, job.threads, out)
-                best = min(best, time.perf_counter() - start)
-            conn.send(("ok", best / max(n, 1), out if job.want_outputs else None))
-        except Exception as exc:  # noqa: BLE001 - reported to the caller as a failed measurement
-            conn.send(("error", f"{type(exc).__name__}: {exc}", None))
-
-
 class MeasurePool:
     """One worker process at a time, restarted after a failure or every `recycle` jobs."""
 
     def __init__(self, timeout: float = 60.0, recycle: int = 100):
         self.timeout, self.recycle = timeout, recycle
-        self._ctx = mp.get_context("spawn")
-        self._proc = None
-        self._conn = None
+        self._proc: subprocess.Popen | None = None
+        self._jobs_out = self._results_in = None
+        self._reaper = None
         self._jobs = 0
 
     def _start(self) -> None:
-        parent, child = self._ctx.Pipe()
-        self._proc = self._ctx.Process(target=_serve, args=(child,), daemon=True)
-        self._proc.start()
-        child.close()
-        self._conn, self._jobs = parent, 0
+        job_r, job_w = os.pipe()
+        res_r, res_w = os.pipe()
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "shd_backend_c.measure_worker", str(job_r), str(res_w)],
+                stdin=subprocess.DEVNULL, stdout=_stderr_fd(), pass_fds=(job_r, res_w),
+                close_fds=True)
+        except BaseException:
+            for fd in (job_w, res_r):
+                os.close(fd)
+            raise
+        finally:
+            os.close(job_r)
+            os.close(res_w)
+        self._jobs_out = Connection(job_w, readable=False)
+        self._results_in = Connection(res_r, writable=False)
+        self._reaper = weakref.finalize(self, _kill, self._proc)
+        self._jobs = 0
 
     def _stop(self, kill: bool = False) -> None:
         if self._proc is None:
@@ -90,31 +84,36 @@ class MeasurePool:
             self._proc.kill()
         else:
             try:
-                self._conn.send(None)
-            except (BrokenPipeError, OSError):
+                self._jobs_out.send(None)
+            except OSError:
                 pass
-        self._proc.join(5)
-        if self._proc.is_alive():
+        try:
+            self._proc.wait(5)
+        except subprocess.TimeoutExpired:
             self._proc.kill()
-            self._proc.join()
-        self._conn.close()
-        self._proc = self._conn = None
+            self._proc.wait()
+        self._reaper.detach()
+        self._jobs_out.close()
+        self._results_in.close()
+        self._proc = self._jobs_out = self._results_in = self._reaper = None
 
     def measure(self, job: Job, timeout: float | None = None) -> Measurement:
-        if self._proc is None or self._jobs >= self.recycle or not self._proc.is_alive():
+        if self._proc is None or self._jobs >= self.recycle or self._proc.poll() is not None:
             self._stop()
             self._start()
         self._jobs += 1
         limit = self.timeout if timeout is None else timeout
         try:
-            self._conn.send(job)
-            if not self._conn.poll(limit):
+            self._jobs_out.send(job)
+            if not self._results_in.poll(limit):
                 self._stop(kill=True)
                 return Measurement(False, reason=f"timed out after {limit:g} s")
-            status, value, outputs = self._conn.recv()
-        except (EOFError, BrokenPipeError, ConnectionResetError, OSError):
-            self._proc.join(5)
-            code = self._proc.exitcode
+            status, value, outputs = self._results_in.recv()
+        except (EOFError, OSError):  # the worker died: its pipes broke
+            try:
+                code = self._proc.wait(5)
+            except subprocess.TimeoutExpired:
+                code = None
             self._stop(kill=True)
             return Measurement(False, reason=_death(code))
         if status != "ok":
@@ -129,6 +128,21 @@ class MeasurePool:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _stderr_fd() -> int:
+    """Our fd 2 for the worker's stdout (its stderr is inherited), or /dev/null if closed."""
+    try:
+        os.fstat(2)
+    except OSError:
+        return subprocess.DEVNULL
+    return 2
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.kill()
+    proc.wait()
 
 
 def _death(code: int | None) -> str:

@@ -217,6 +217,36 @@ def test_crash_and_hang_are_failed_measurements_and_the_next_one_works():
     assert not results["hang"][0].ok and "timed out" in results["hang"][0].reason
 
 
+def _measure_in_daemon(lib_path, layout, varying, queue):
+    """Runs in a daemonic process, as a Dask worker does: MeasurePool must still start."""
+    try:
+        with MeasurePool(timeout=60) as pool:
+            m = pool.measure(Job(lib_path, layout, varying, np.zeros(0), repeats=1,
+                                 want_outputs=True))
+        queue.put((m.ok, m.reason, m.outputs))
+    except BaseException as exc:  # noqa: BLE001 - reported to the test
+        queue.put((False, f"{type(exc).__name__}: {exc}", None))
+
+
+def test_measure_pool_works_inside_a_daemonic_process():
+    import multiprocessing as mp
+
+    source, layout = emit(compile_source("float main(float x) { return x * 3.0; }"))
+    varying = np.linspace(0.0, 1.0, 100)[None, :]
+    ctx = mp.get_context("spawn")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_measure_in_daemon, daemon=True,
+                       args=(str(build(source)), layout, varying, queue))
+    proc.start()
+    try:
+        ok, reason, outputs = queue.get(timeout=120)
+    finally:
+        proc.join(30)
+    assert ok, reason
+    np.testing.assert_array_equal(outputs[0], 3.0 * varying[0])
+    assert proc.exitcode == 0
+
+
 def test_cli_backend_c_matches_interp(capsys, tmp_path):
     from shd_cli import main
 
