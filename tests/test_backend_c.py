@@ -247,6 +247,22 @@ def test_measure_pool_works_inside_a_daemonic_process():
     assert proc.exitcode == 0
 
 
+@pytest.mark.skipif(not Path("/proc/self/fd").exists(), reason="needs /proc")
+def test_measure_worker_holds_only_its_pipes_and_is_reaped():
+    source, layout = emit(compile_source("float main(float x) { return x; }"))
+    leaked = os.open(os.devnull, os.O_RDONLY)
+    os.set_inheritable(leaked, True)  # close_fds must still keep it out of the worker
+    try:
+        with MeasurePool() as pool:
+            assert pool.measure(Job(str(build(source)), layout, np.zeros((1, 10)), np.zeros(0))).ok
+            pid = pool._proc.pid
+            fds = sorted(int(fd) for fd in os.listdir(f"/proc/{pid}/fd"))
+    finally:
+        os.close(leaked)
+    assert fds[:3] == [0, 1, 2] and len(fds) == 5 and leaked not in fds
+    assert not Path(f"/proc/{pid}").exists()  # exited and waited for: no zombie
+
+
 def test_cli_backend_c_matches_interp(capsys, tmp_path):
     from shd_cli import main
 
