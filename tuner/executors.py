@@ -1,0 +1,90 @@
+"""executors: where the tuner's evaluations run, behind concurrent.futures.Executor.
+
+`make_executor(spec, workers)` is a context manager yielding an Executor:
+
+- `None` or `"process"`: a local `ProcessPoolExecutor` of `workers` (default: one per CPU)
+  spawn-started processes, so nothing the parent holds (threads, loaded libraries) leaks in.
+- `"tcp://HOST:PORT"`: the executor of a `distributed.Client` connected to that Dask
+  scheduler (`pure=False`: every submit runs, nothing is deduplicated). `workers` is ignored;
+  the cluster decides. On exit the client is closed; the cluster is left running.
+
+Assumes submitted functions and their arguments are picklable and, for Dask, that the
+cluster's workers can import shd (same version) and run gcc. Guarantees: a bad spec, a missing
+`distributed` or an unreachable scheduler is an `InputError` with a readable message, raised
+before anything is yielded; a normal exit waits for submitted work, an exception cancels what
+has not started yet.
+"""
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+from collections.abc import Iterator
+from concurrent.futures import Executor, ProcessPoolExecutor
+from urllib.parse import urlsplit
+
+from shd_lang.diagnostics import InputError
+
+CONNECT_TIMEOUT = 10.0  # seconds to reach a Dask scheduler
+
+
+@contextlib.contextmanager
+def make_executor(spec: str | None, workers: int | None,
+                  connect_timeout: float = CONNECT_TIMEOUT) -> Iterator[Executor]:
+    if spec is None or spec == "process":
+        pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count(),
+                                   mp_context=multiprocessing.get_context("spawn"))
+        with _cancel_on_error(pool, lambda: pool.shutdown(wait=False, cancel_futures=True)):
+            yield pool
+    elif _is_tcp_address(spec):
+        with _dask_client(spec, connect_timeout) as client:
+            executor = client.get_executor(pure=False)
+            with _cancel_on_error(executor, lambda: executor.shutdown(wait=False)):
+                yield executor
+    else:
+        raise InputError(f"unknown executor {spec!r}: use 'process' (a local process pool, "
+                         "the default) or tcp://HOST:PORT (the address of a Dask scheduler)")
+
+
+def executor_workers(executor: Executor) -> int:
+    """How many submitted tasks can run at once."""
+    client = getattr(executor, "_client", None)  # a distributed ClientExecutor
+    if client is not None:
+        return max(1, sum(client.nthreads().values()))
+    return executor._max_workers  # ProcessPoolExecutor (and ThreadPoolExecutor)
+
+
+def _is_tcp_address(spec: str) -> bool:
+    try:
+        parts = urlsplit(spec)
+        return (parts.scheme == "tcp" and bool(parts.hostname) and parts.port is not None
+                and parts.path == "" and not parts.query and not parts.fragment)
+    except (ValueError, TypeError):  # a port out of range, or not a string
+        return False
+
+
+@contextlib.contextmanager
+def _dask_client(address: str, timeout: float):
+    try:
+        from distributed import Client
+    except ImportError:
+        raise InputError(f"--executor {address} needs Dask distributed: "
+                         "pip install 'shd-smooth[dask]'") from None
+    try:
+        client = Client(address, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise InputError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    try:
+        yield client
+    finally:
+        client.close()
+
+
+@contextlib.contextmanager
+def _cancel_on_error(executor: Executor, cancel):
+    try:
+        yield
+    except BaseException:
+        cancel()
+        raise
+    executor.shutdown(wait=True)
