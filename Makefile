@@ -13,7 +13,8 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/shd render examples/rings.shd --time 0.25 -o out/rings.png
+	$(BIN)/shd tune examples/checkerboard.shd --scene plane --size 240x160 --minutes 2 \
+	    -o out/tune-checkerboard
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

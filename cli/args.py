@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from . import commands, render
+from . import commands, render, tune
 
 
 EPILOG = """\
@@ -139,6 +139,62 @@ def build_parser() -> argparse.ArgumentParser:
                    help="c (default) or the slow numpy interpreter")
     r.add_argument("--threads", type=int, default=1, help="threads for the C backend (default: 1)")
     r.set_defaults(handler=render.cmd_render)
+
+    t = sub.add_parser(
+        "tune", help="search for the fastest smoothed variants at each error (Pareto frontier)",
+        description="Tune FILE (a shader defining 'shade') in a scene: a genetic search over "
+        "per-node rule choices (exact, dorn, gaussian, mc:N; rho zero/affine/sampled) for the "
+        "time-error Pareto frontier, on a fixed seeded set of tuning points with a cached "
+        "ground truth; the same search restricted to exact and dorn (the Dorn et al. "
+        "baseline); then both frontiers, the plain shader and supersampling with 2..32 "
+        "samples are re-measured on full frames at the held-out times t = 0.1, 0.4, 0.7 "
+        "(path 1, and path 2 for transfer; frame time single-threaded at t = 0.4). DIR gets "
+        "frontier.json, the schedules, images, time_error.png, rule_usage.json and "
+        "report.html. An existing DIR from the same program and settings is resumed, never "
+        "overwritten: the search replays its archive and continues (give more --minutes or "
+        "--generations to extend it).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  shd tune examples/checkerboard.shd --scene plane --minutes 10 "
+        "-o out/tune-checker\n  shd tune examples/bricks.shd --scene plane --executor "
+        "tcp://10.0.0.5:8786 -o out/tune-bricks")
+    t.add_argument("file", metavar="FILE.shd")
+    t.add_argument("-o", "--output", required=True, metavar="DIR",
+                   help="result directory (created; resumed if it holds this tune)")
+    t.add_argument("--scene", default="plane", choices=("plane", "sphere", "saddle"),
+                   help="geometry (default: plane)")
+    t.add_argument("--parallax", default="none", choices=("none", "bumps", "ripples"),
+                   help="parallax mapping (default: none)")
+    t.add_argument("--minutes", type=float, metavar="M",
+                   help="wall-clock budget of the two searches (default: none; the searches "
+                   "stop after --generations)")
+    t.add_argument("--dorn-share", type=float, default=0.3, metavar="F",
+                   help="share of --minutes for the Dorn-only search (default: 0.3)")
+    t.add_argument("--no-dorn", action="store_true", help="skip the Dorn-only search")
+    t.add_argument("--seed", type=int, default=2, help="seed of the search (default: 2)")
+    t.add_argument("--population", type=int, default=40, help="population (default: 40)")
+    t.add_argument("--generations", type=int, default=20,
+                   help="generations, the first included (default: 20)")
+    t.add_argument("--size", default="480x320", metavar="WxH",
+                   help="frame size of the tuning points and the reported frames "
+                   "(default: 480x320)")
+    t.add_argument("--points", type=int, default=5000,
+                   help="tuning points (default: 5000)")
+    t.add_argument("--truth-samples", type=int, default=1000,
+                   help="ground-truth samples per point and per pixel (default: 1000)")
+    t.add_argument("--repeats", type=int, default=5,
+                   help="timed runs per frame time, after a warm-up; the minimum is kept "
+                   "(default: 5)")
+    t.add_argument("--threads", type=int, default=0,
+                   help="threads of the multi-threaded frame time (default: all cores)")
+    t.add_argument("--executor", metavar="process|tcp://HOST:PORT",
+                   help="where variants are compiled and evaluated: a local process pool "
+                   "(default) or a Dask distributed scheduler (needs shd-smooth[dask])")
+    t.add_argument("--workers", type=int, metavar="N",
+                   help="processes of the local pool (default: all cores)")
+    t.add_argument("--variant-timeout", type=float, default=480.0, metavar="S",
+                   help="a variant that runs longer than S seconds fails (default: 480)")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(handler=tune.cmd_tune)
 
     cm = sub.add_parser("compare", help="RMSE between two images (and a heat map)",
                         description="Print the RMSE between IMAGE and REFERENCE after clamping "

@@ -53,6 +53,7 @@ class Progress:
     new: int  # of which evaluated in this run (not replayed)
     best_error: float | None
     frontier_size: int
+    total: int  # evaluations a complete search makes (the elites are not evaluated again)
 
 
 @dataclass
@@ -176,8 +177,10 @@ class Search:
         recs = self.records()
         front = self.frontier_records()
         ok = [r.fitness.error for r in recs if r.fitness.ok]
-        self.progress(Progress(self.config.name, self.generation, self.config.generations,
-                               len(recs), self.new, min(ok) if ok else None, len(front)))
+        c = self.config
+        total = c.population + (c.population - round(0.25 * c.population)) * (c.generations - 1)
+        self.progress(Progress(c.name, self.generation, c.generations, len(recs), self.new,
+                               min(ok) if ok else None, len(front), total))
 
     # ---- the loop -------------------------------------------------------------------------------
     def run(self) -> Outcome:

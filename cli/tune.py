@@ -1,0 +1,103 @@
+"""`shd tune`: the genetic search with its baselines and report, with a progress bar."""
+from __future__ import annotations
+
+import os
+import shlex
+import sys
+from pathlib import Path
+
+from .errors import UsageError
+from .render import parse_size
+
+
+class BarUI:
+    """One tqdm bar per search (generation, evaluations, best error, frontier size, ETA);
+    notes are printed above the bar. Progress goes to stderr, so stdout stays for results."""
+
+    def __init__(self, enabled: bool = True):
+        self.enabled = enabled
+        self.bar = None
+        self.search = None
+
+    def note(self, text: str) -> None:
+        if self.bar is not None:
+            self.bar.write(text, file=sys.stderr)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+    def progress(self, p) -> None:
+        if not self.enabled:
+            return
+        from tqdm import tqdm
+
+        if self.search != p.search:
+            self.close()
+            self.search = p.search
+            self.bar = tqdm(total=p.total, desc=f"{p.search:>4}", unit="variant",
+                            file=sys.stderr, dynamic_ncols=True)
+        self.bar.n = min(p.evaluated, p.total)
+        best = "—" if p.best_error is None else f"{p.best_error:.4f}"
+        self.bar.set_postfix_str(f"gen {p.generation + 1}/{p.generations}, best error {best}, "
+                                 f"frontier {p.frontier_size}, new {p.new}", refresh=False)
+        self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def cmd_tune(args) -> int:
+    from shd_tuner.problem import TuningSet
+    from shd_tuner.remeasure import FrameSettings
+    from shd_tuner.tune import TuneConfig, tune
+
+    if not Path(args.file).is_file():
+        from shd_lang.diagnostics import InputError
+
+        raise InputError(f"cannot read '{args.file}': no such file")
+    width, height = parse_size(args.size)
+    for name in ("population", "generations", "points", "truth_samples", "repeats"):
+        if getattr(args, name) < (4 if name == "population" else 1):
+            raise UsageError(f"--{name.replace('_', '-')} must be at least "
+                             f"{4 if name == 'population' else 1}")
+    if args.minutes is not None and not args.minutes > 0:
+        raise UsageError("--minutes must be a positive number")
+    if not 0.0 <= args.dorn_share < 1.0:
+        raise UsageError("--dorn-share must be in [0, 1)")
+    if args.variant_timeout <= 0:
+        raise UsageError("--variant-timeout must be positive")
+    threads = args.threads or os.cpu_count() or 1
+    config = TuneConfig(
+        shader=args.file, geometry=args.scene, parallax=args.parallax,
+        population=args.population, generations=args.generations, seed=args.seed,
+        minutes=args.minutes, dorn_share=args.dorn_share, dorn=not args.no_dorn,
+        tuning=TuningSet(width, height, args.points, args.truth_samples),
+        frames=FrameSettings(width, height, truth_samples=args.truth_samples,
+                             repeats=args.repeats, threads=threads),
+        executor=args.executor, workers=args.workers, variant_timeout=args.variant_timeout,
+        command=" ".join(["shd", "tune", *map(shlex.quote, sys.argv[2:])]))
+    ui = BarUI(enabled=not args.quiet)
+    try:
+        result = tune(config, Path(args.output), ui)
+    finally:
+        ui.close()
+    h = result["headline"]
+    ours = {r["id"]: r for r in result["ours"]}
+    star = ours.get(h["ours_star"])
+    plain = result["plain"]
+    print(f"plain: {_ms(plain['frame_ms'])}, error {_e(plain['error'])}")
+    if star:
+        print(f"Ours*: ours #{star['id']}: {_ms(star['frame_ms'])} ({star['ratio']:.2f}x plain), "
+              f"error {_e(star['error'])}")
+    print(f"frontier: {len(result['ours'])} of ours, {len(result['dorn'])} Dorn; report: "
+          f"{Path(args.output) / 'report.html'}")
+    return 0
+
+
+def _ms(v) -> str:
+    return "—" if v is None else f"{v:.2f} ms"
+
+
+def _e(v) -> str:
+    return "—" if v is None else f"{v:.4f}"

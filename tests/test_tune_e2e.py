@@ -1,0 +1,101 @@
+"""`shd tune` end to end on a tiny frame: every report file, resuming, refusing to overwrite,
+and the command line's errors."""
+import json
+from pathlib import Path
+
+import pytest
+
+from shd_cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+CHECKER = str(ROOT / "examples" / "checkerboard.shd")
+TINY = ["--size", "40x24", "--points", "200", "--truth-samples", "48", "--population", "8",
+        "--generations", "2", "--repeats", "2", "--workers", "2", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def tuned(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tune") / "checker"
+    rc = main(["tune", CHECKER, "--scene", "plane", *TINY, "-o", str(out)])
+    assert rc == 0
+    return out
+
+
+@pytest.mark.gcc
+def test_tune_writes_every_report_file(tuned):
+    for name in ("tune.json", "archive.jsonl", "frontier.json", "time_error.png",
+                 "rule_usage.json", "report.html"):
+        assert (tuned / name).is_file(), name
+    data = json.loads((tuned / "frontier.json").read_text())
+    assert data["ours"] and data["dorn"] and len(data["supersampling"]) == 5
+    assert data["plain"]["ok"] and data["plain"]["frame_ms"] > 0
+    for row in data["ours"] + data["dorn"]:
+        assert (tuned / row["schedule"]).is_file() and (tuned / row["image"]).is_file()
+        assert set(row["errors"]) == {"0.1", "0.4", "0.7"} and set(row["transfer_errors"])
+        assert row["ratio"] == pytest.approx(row["frame_ms"] / data["plain"]["frame_ms"])
+    # the frontier is a frontier: faster members have higher error
+    errs = [r["error"] for r in data["ours"]]
+    assert errs == sorted(errs, reverse=True)
+    for row in data["supersampling"]:
+        assert (tuned / row["image"]).is_file()
+    # the Dorn search used only exact and dorn
+    for r in (json.loads(x) for x in (tuned / "archive.jsonl").read_text().splitlines()):
+        if r["search"] == "dorn":
+            assert set(r["genome"].split(",")) <= {"e", "d"}
+    html = (tuned / "report.html").read_text()
+    assert "Failures" in html and "ours #" in html
+    stats = data["search"]["ours"]
+    assert stats["evaluated"] >= 8 and stats["per_minute"] > 0
+
+
+@pytest.mark.gcc
+def test_tune_resumes_without_redoing_work(tuned, capsys):
+    before = (tuned / "archive.jsonl").read_text().splitlines()
+    rc = main(["tune", CHECKER, "--scene", "plane", *TINY, "-o", str(tuned)])
+    assert rc == 0
+    assert (tuned / "archive.jsonl").read_text().splitlines() == before  # all replayed
+    state = json.loads((tuned / "tune.json").read_text())
+    assert len(state["sessions"]) == 2 and state["sessions"][1]["new"]["ours"] == 0
+    # a third generation extends the same search
+    more = [a if a != "2" else "3" for a in TINY]
+    rc = main(["tune", CHECKER, "--scene", "plane", *more, "-o", str(tuned)])
+    assert rc == 0
+    after = (tuned / "archive.jsonl").read_text().splitlines()
+    assert after[:len(before)] == before and len(after) > len(before)
+
+
+@pytest.mark.gcc
+def test_tune_refuses_a_directory_of_another_tune(tuned, capsys):
+    rc = main(["tune", CHECKER, "--scene", "plane", "--parallax", "ripples", *TINY,
+               "-o", str(tuned)])
+    assert rc == 1
+    assert "different" in capsys.readouterr().err
+
+
+def test_tune_never_touches_a_foreign_directory(tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me")
+    rc = main(["tune", CHECKER, "--scene", "plane", *TINY, "-o", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 1 and "not a shd tune directory" in err and "Traceback" not in err
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+
+
+@pytest.mark.parametrize("args, code, message", [
+    (["--size", "0x3"], 2, "--size"),
+    (["--population", "2"], 2, "--population must be at least 4"),
+    (["--minutes", "-1"], 2, "--minutes must be a positive number"),
+    (["--dorn-share", "1.5"], 2, "--dorn-share"),
+    (["--executor", "ftp://x"], 1, "tcp://"),
+])
+def test_tune_usage_errors(tmp_path, capsys, args, code, message):
+    rc = main(["tune", CHECKER, "--quiet", *args, "-o", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == code and message in err and "Traceback" not in err
+
+
+def test_tune_missing_shader(tmp_path, capsys):
+    rc = main(["tune", str(tmp_path / "nope.shd"), "-o", str(tmp_path / "o")])
+    assert rc == 1 and "no such file" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

@@ -1,0 +1,85 @@
+"""The real evaluator: genome → schedule → smoothed program → C → (time, error).
+
+Per batch, in three steps:
+1. lower and emit each genome here (pure Python, fast); a schedule that cannot be lowered is
+   a failure with the compiler's message. Genomes whose C text is identical share one
+   measurement (within the batch and across the whole tune, through `known`).
+2. build and evaluate the unique programs on the tuning points in parallel on the executor;
+   the error is the clamped RMSE against the tuning-set ground truth (NaN counted as 0).
+3. time each program that worked, one task at a time, so no timing runs while other
+   workers load the cores: single thread, minimum of `repeats` runs after a warm-up, in
+   microseconds per point.
+"""
+from __future__ import annotations
+
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+from typing import Sequence
+
+from shd_backend_c.build import cache_key
+from shd_backend_c.emit import emit
+from shd_lang.diagnostics import CompileError
+from shd_lang.rules.lower import lower
+
+from . import worker
+from .archive import Fitness
+from .genome import Genome
+from .problem import TUNE_VARYING, Problem, point_error
+
+
+@dataclass
+class CEvaluator:
+    problem: Problem
+    executor: Executor
+    timeout: float = 480.0  # the per-variant limit, seconds
+    repeats: int = 5
+    known: dict[str, Fitness] = field(default_factory=dict)  # by C hash
+    measured: int = 0  # unique programs built and measured by this evaluator
+
+    def program(self, genome: Genome) -> tuple[str, object]:
+        p = self.problem
+        sm = lower(p.dag, p.space.schedule(genome), p.sigmas, p.lower_config())
+        return emit(sm.dag, list(TUNE_VARYING))
+
+    def evaluate(self, genomes: Sequence[Genome]) -> list[Fitness]:
+        p = self.problem
+        results: list[Fitness | str] = []
+        pending: dict[str, tuple] = {}  # c hash -> (source, layout, future)
+        for g in genomes:
+            try:
+                source, layout = self.program(g)
+            except CompileError as exc:
+                results.append(Fitness.failed("lowering error: " + exc.render().splitlines()[0]))
+                continue
+            key = cache_key(source)
+            results.append(key)
+            if key in self.known or key in pending:
+                continue
+            fut = self.executor.submit(worker.run_outputs, source, layout, p.varying(layout),
+                                       p.uniform(layout), self.timeout)
+            pending[key] = (source, layout, fut)
+        errors: dict[str, tuple[float, int]] = {}
+        for key, (source, layout, fut) in pending.items():
+            ok, value = _result(fut)
+            if not ok:
+                self.known[key] = Fitness.failed(str(value), key)
+                continue
+            errors[key] = point_error(value, p.truth)
+        for key, (source, layout, _) in pending.items():  # the timing phase, one at a time
+            if key not in errors:
+                continue
+            fut = self.executor.submit(worker.run_timing, source, layout, p.varying(layout),
+                                       p.uniform(layout), self.timeout, self.repeats, 1)
+            ok, value = _result(fut)
+            err, nan = errors[key]
+            self.known[key] = (Fitness(value * 1e6, err, True, None, nan, key) if ok
+                               else Fitness.failed(f"timing: {value}", key))
+        self.measured += len(pending)
+        return [r if isinstance(r, Fitness) else self.known[r] for r in results]
+
+
+def _result(fut) -> tuple[bool, object]:
+    try:
+        return fut.result()
+    except Exception as exc:  # noqa: BLE001 - a lost worker is a failed measurement, not a crash
+        return False, f"worker failed: {type(exc).__name__}: {exc}"

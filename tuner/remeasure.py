@@ -1,0 +1,187 @@
+"""Re-measuring variants on full frames (BENCHMARK.md §9.4–§9.6), which is what reports show.
+
+A variant is a program DAG (the plain shader, a supersampled one, or a smoothed one under a
+schedule). It is compiled with the pixel position varying and time and camera path as
+per-frame uniforms, then, in an isolated measuring process:
+- frame time: the t = `time_frame` frame of path 1, single thread, minimum of `repeats` runs
+  after a warm-up; and the same with `threads` threads;
+- error: clamped RMSE against the cached ground truth at each held-out time on path 1, and
+  on path 2 for transfer; NaN values count as 0 and are counted.
+Results are cached per (C source, frame settings) in a JSON-lines file, so a resumed tune
+does not measure a variant twice.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from shd_backend_c.build import BuildError, build, cache_key
+from shd_backend_c.emit import emit
+from shd_backend_c.measure import Job, MeasurePool
+from shd_lang.dag import Dag
+from shd_render.errors import rmse
+from shd_render.frame import Frame
+from shd_render.truth import ground_truth
+
+
+@dataclass(frozen=True)
+class FrameSettings:
+    width: int = 480
+    height: int = 320
+    times: tuple[float, ...] = (0.1, 0.4, 0.7)
+    time_frame: float = 0.4
+    paths: tuple[int, ...] = (1, 2)  # the first is the tuned path; the others are transfer
+    truth_samples: int = 1000
+    repeats: int = 5
+    threads: int = 2
+
+    def frame(self, time: float, path: int) -> Frame:
+        return Frame(self.width, self.height, time, path)
+
+    def key(self) -> str:
+        return json.dumps([self.width, self.height, self.times, self.time_frame, self.paths,
+                           self.truth_samples, self.repeats, self.threads])
+
+
+@dataclass
+class Measured:
+    ok: bool
+    reason: str | None = None
+    frame_ms: float | None = None
+    frame_ms_threads: float | None = None
+    errors: dict[str, float] | None = None  # path 1, by time
+    transfer_errors: dict[str, float] | None = None  # the other paths, by time (averaged)
+    nan: int = 0
+
+    @property
+    def error(self) -> float | None:
+        return float(np.mean(list(self.errors.values()))) if self.errors else None
+
+    @property
+    def transfer_error(self) -> float | None:
+        return float(np.mean(list(self.transfer_errors.values()))) if self.transfer_errors \
+            else None
+
+    def to_json(self) -> dict:
+        return {"ok": self.ok, "reason": self.reason, "frame_ms": self.frame_ms,
+                "frame_ms_threads": self.frame_ms_threads, "errors": self.errors or {},
+                "error": self.error, "transfer_errors": self.transfer_errors or {},
+                "transfer_error": self.transfer_error, "nan": self.nan}
+
+    @staticmethod
+    def from_json(d: dict) -> "Measured":
+        return Measured(d["ok"], d.get("reason"), d.get("frame_ms"), d.get("frame_ms_threads"),
+                        d.get("errors") or None, d.get("transfer_errors") or None, d.get("nan", 0))
+
+
+class FrameHarness:
+    def __init__(self, dag: Dag, settings: FrameSettings, pool: MeasurePool,
+                 cache_path: Path | None = None, timeout: float = 480.0,
+                 note: Callable[[str], None] = lambda s: None):
+        self.dag, self.s, self.pool, self.timeout, self.note = dag, settings, pool, timeout, note
+        self.cache_path = cache_path
+        self.cache: dict[str, dict] = {}
+        if cache_path is not None and cache_path.exists():
+            for line in cache_path.read_text().splitlines():
+                try:
+                    d = json.loads(line)
+                    self.cache[d["key"]] = d
+                except (ValueError, KeyError):
+                    continue  # a torn line: measure that variant again
+        self._truth: dict[tuple[float, int], np.ndarray] = {}
+
+    def truth(self, time: float, path: int) -> np.ndarray:
+        if (time, path) not in self._truth:
+            frame = self.s.frame(time, path)
+            self.note(f"ground truth: path {path}, t = {time:g}, {frame.width}x{frame.height}, "
+                      f"{self.s.truth_samples} samples per pixel")
+            image, seconds, cached = ground_truth(self.dag, frame, self.s.truth_samples)
+            if not cached:
+                self.note(f"  computed in {seconds:.1f} s (cached for next time)")
+            self._truth[(time, path)] = np.clip(image, 0.0, 1.0)
+        return self._truth[(time, path)]
+
+    def measure(self, program: Dag) -> tuple[Measured, np.ndarray | None]:
+        """The measurement and the t = time_frame path-1 image (None when it failed)."""
+        source, layout = emit(program, ["x", "y"])
+        key = cache_key(source) + "|" + self.s.key()
+        image_path = None
+        if key in self.cache and self.cache_path is not None:
+            hit = self.cache[key]
+            image_path = self.cache_path.parent / hit["image_npy"] if hit.get("image_npy") else None
+            if image_path is None or image_path.exists():
+                image = np.load(image_path) if image_path is not None else None
+                return Measured.from_json(hit["measured"]), image
+        m, image = self._measure(source, layout)
+        if self.cache_path is not None:
+            rec = {"key": key, "measured": m.to_json(), "image_npy": None}
+            if image is not None:
+                npy_dir = self.cache_path.parent / "measured"
+                npy_dir.mkdir(exist_ok=True)
+                name = f"{cache_key(source)}.npy"
+                np.save(npy_dir / name, image)
+                rec["image_npy"] = f"measured/{name}"
+            with self.cache_path.open("a") as fh:
+                fh.write(json.dumps(rec, sort_keys=True) + "\n")
+            self.cache[key] = rec
+        return m, image
+
+    def _run(self, lib: str, layout, time: float, path: int, repeats: int, threads: int):
+        frame = self.s.frame(time, path)
+        x, y = frame.pixels()
+        var = np.stack([{"x": x, "y": y}[name] for name, _ in layout.varying])
+        uni = np.array([{"t": time, "path": float(path)}[name] for name, _ in layout.uniform],
+                       dtype=np.float64)
+        return self.pool.measure(Job(lib, layout, var, uni, repeats=repeats,
+                                     warmup=1 if repeats > 1 else 0, threads=threads,
+                                     want_outputs=True), self.timeout)
+
+    def _image(self, outputs: np.ndarray) -> np.ndarray:
+        lanes = outputs[:3] if outputs.shape[0] >= 3 else np.repeat(outputs[:1], 3, axis=0)
+        return lanes.T.reshape(self.s.height, self.s.width, 3)
+
+    def _measure(self, source: str, layout) -> tuple[Measured, np.ndarray | None]:
+        try:
+            lib = str(build(source))
+        except BuildError as exc:
+            return Measured(False, f"build error: {exc}"), None
+        s = self.s
+        n = s.width * s.height
+        grey = layout.outputs < 3
+        main = self._run(lib, layout, s.time_frame, s.paths[0], s.repeats, 1)
+        if not main.ok:
+            return Measured(False, f"frame t={s.time_frame:g}: {main.reason}"), None
+        frame_ms = main.seconds_per_point * n * 1e3
+        threaded = self._run(lib, layout, s.time_frame, s.paths[0], s.repeats, s.threads)
+        frame_ms_threads = threaded.seconds_per_point * n * 1e3 if threaded.ok else None
+        image = self._image(main.outputs)
+        errors: dict[str, float] = {}
+        transfer: dict[str, list[float]] = {}
+        nan = 0
+        for path in s.paths:
+            for time in s.times:
+                if path == s.paths[0] and time == s.time_frame:
+                    img = image
+                else:
+                    m = self._run(lib, layout, time, path, 1, s.threads)
+                    if not m.ok:
+                        return Measured(False, f"frame t={time:g} path {path}: {m.reason}"), None
+                    img = self._image(m.outputs)
+                err, bad = frame_error(img, self.truth(time, path), grey)
+                nan += bad
+                if path == s.paths[0]:
+                    errors[f"{time:g}"] = err
+                else:
+                    transfer.setdefault(f"{time:g}", []).append(err)
+        return Measured(True, None, frame_ms, frame_ms_threads, errors,
+                        {k: float(np.mean(v)) for k, v in transfer.items()}, nan), image
+
+
+def frame_error(image: np.ndarray, truth: np.ndarray, grey: bool) -> tuple[float, int]:
+    """§9.2 on a frame; a grey shader counts one channel (its NaN count too)."""
+    e = rmse(image[..., :1], truth[..., :1]) if grey else rmse(image, truth)
+    return e.rmse, e.nan_count

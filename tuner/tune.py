@@ -1,0 +1,341 @@
+"""`shd tune`: tune one shader in one scene, with its baselines, into a result directory.
+
+Steps: build the scene program and its tuning set (points, ground truth, sampled-rho
+constants); run our search and the Dorn-only search (rules exact and dorn) on the executor
+within the wall-clock budget; re-measure both tuning frontiers, the plain shader and
+supersampling with 2..32 samples on full frames at the held-out times; recompute the
+frontiers on those values; write frontier.json, the schedules, images, the plot, the
+rule-usage statistics and report.html.
+
+A result directory is never overwritten: an existing one is resumed (the searches replay
+against its archive and continue; measurements already made are reused), and only when it
+was made for the same program and settings. A directory that is not a tune is refused.
+"""
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+from shd_lang.diagnostics import InputError
+from shd_lang.rules.lower import lower
+from shd_lang.scene import Scene, compile_scene
+from shd_render.frame import STREAM_SS, Frame, stream_seed, supersampled_program
+from shd_render.truth import program_key
+
+from .archive import Archive
+from .evaluate import CEvaluator
+from .genome import family_counts, parse_genome
+from .machine import machine
+from .pareto import frontier
+from .problem import Problem, TuningSet
+from .remeasure import FrameHarness, FrameSettings
+from .search import Progress, Search, SearchConfig
+
+STATE_VERSION = 1
+SS_COUNTS = (2, 4, 8, 16, 32)
+
+
+@dataclass(frozen=True)
+class TuneConfig:
+    shader: str
+    geometry: str = "plane"
+    parallax: str = "none"
+    population: int = 40
+    generations: int = 20
+    seed: int = 2
+    minutes: float | None = None  # wall-clock budget of both searches; None: no limit
+    dorn_share: float = 0.3  # of the budget, for the Dorn-only search
+    dorn: bool = True
+    tuning: TuningSet = field(default_factory=TuningSet)
+    frames: FrameSettings = field(default_factory=FrameSettings)
+    executor: str | None = None
+    workers: int | None = None
+    variant_timeout: float = 480.0
+    command: str = ""
+
+    def identity(self, key: str) -> dict:
+        """What must match for a directory to be resumed: what the archive's fitnesses and the
+        search's replay depend on (the re-measurements are cached by their own settings)."""
+        return json.loads(json.dumps(
+            {"program": key, "geometry": self.geometry, "parallax": self.parallax,
+             "seed": self.seed, "population": self.population,
+             "tuning": asdict(self.tuning)}))
+
+
+class UI(Protocol):
+    def note(self, text: str) -> None: ...
+    def progress(self, p: Progress) -> None: ...
+    def close(self) -> None: ...  # a search ended
+
+
+class QuietUI:
+    def note(self, text: str) -> None:
+        pass
+
+    def progress(self, p: Progress) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _check_dir_only(out: Path, identity: dict) -> None:
+    """Refuse a foreign or mismatched directory before anything starts."""
+    if (out / "tune.json").exists():
+        _check_dir(out, identity)
+    elif out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise InputError(f"'{out}' exists and is not a shd tune directory; not touching it "
+                         "(choose a new -o DIRECTORY)")
+
+
+def _check_dir(out: Path, identity: dict) -> dict:
+    """The directory's state (new or resumed); refuses foreign or mismatched directories."""
+    state_path = out / "tune.json"
+    if state_path.exists():
+        try:
+            state = json.loads(state_path.read_text())
+        except ValueError:
+            raise InputError(f"'{state_path}' is damaged (not JSON); not touching '{out}'") \
+                from None
+        old = state.get("identity", {})
+        if state.get("version") != STATE_VERSION:
+            raise InputError(f"'{out}' was written by another version of shd tune; use a new -o")
+        diff = sorted(k for k in set(old) | set(identity) if old.get(k) != identity.get(k))
+        if diff:
+            what = "the program (shader, scene or stdlib changed)" if "program" in diff \
+                else ", ".join(diff)
+            raise InputError(f"'{out}' holds a tune with different {what}; resume it with the "
+                             "same settings or use a new -o DIRECTORY")
+        return state
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise InputError(f"'{out}' exists and is not a shd tune directory; not touching it "
+                         "(choose a new -o DIRECTORY)")
+    out.mkdir(parents=True, exist_ok=True)
+    return {"version": STATE_VERSION, "identity": identity, "sessions": []}
+
+
+def _write_json(path: Path, data) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=1, sort_keys=True, allow_nan=False) + "\n")
+    os.replace(tmp, path)
+
+
+def _require_report_tools() -> None:
+    """Fail before hours of tuning, not after, when the report cannot be written."""
+    for module, why, extra in (("matplotlib", "draws its time–error plot with matplotlib", "plot"),
+                               ("OpenImageIO", "writes its images with OpenImageIO", "images")):
+        if importlib.util.find_spec(module) is None:
+            raise InputError(f"shd tune {why}: pip install 'shd-smooth[{extra}]'")
+
+
+def tune(config: TuneConfig, out: Path, ui: UI = QuietUI()) -> dict:
+    from .executors import make_executor
+
+    _require_report_tools()
+    if config.minutes is not None and not config.minutes > 0:
+        raise InputError("--minutes must be a positive number")
+    out = Path(out)
+    dag = compile_scene(config.shader, Scene(config.geometry, config.parallax))
+    key = program_key(dag)
+    _check_dir_only(out, config.identity(key))
+    with make_executor(config.executor, config.workers) as ex:  # fails fast on a bad address
+        state = _check_dir(out, config.identity(key))
+        outcomes, problem, archive, searches = _search(config, out, dag, key, state, ex, ui)
+    ui.note("re-measuring the frontiers and the baselines on full frames")
+    result = _remeasure(config, out, dag, problem, archive, searches, ui)
+    result["search"] = _search_stats(state, archive, outcomes)
+    result["version"] = STATE_VERSION
+    result["command"] = config.command
+    _write_json(out / "frontier.json", result)
+    from .report import write_report
+
+    report = write_report(out)
+    ui.note(f"report: {report}")
+    return result
+
+
+def _search(config: TuneConfig, out: Path, dag, key: str, state: dict, ex, ui: UI):
+    from .executors import executor_workers
+
+    resumed = bool(state["sessions"])
+    session = {"started": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "command": config.command,
+               "wall_seconds": {}, "new": {}}
+    state["sessions"].append(session)
+    _write_json(out / "tune.json", state)
+    ui.note(("resuming" if resumed else "tuning") + f" {config.shader} on {config.geometry}/"
+            f"{config.parallax}: program {key}, results in {out}")
+    ui.note(f"tuning set: {config.tuning.points} points, ground truth of "
+            f"{config.tuning.truth_samples} samples each")
+    problem = Problem.build(dag, config.tuning)
+    ui.note(f"  {len(problem.space)} approximable nodes; ground truth "
+            + ("from the cache" if problem.truth_cached else f"in {problem.truth_seconds:.1f} s"))
+    archive = Archive(out / "archive.jsonl")
+    for w in archive.warnings:
+        ui.note("warning: " + w)
+    searches = [SearchConfig("ours", population=config.population,
+                             generations=config.generations, seed=config.seed)]
+    if config.dorn:
+        searches.append(SearchConfig("dorn", families=("exact", "dorn"), rhos=("zero",),
+                                     population=config.population,
+                                     generations=config.generations, seed=config.seed))
+    start = time.monotonic()
+    budget = config.minutes * 60.0 if config.minutes is not None else None
+    outcomes = {}
+    evaluator = CEvaluator(problem, ex, timeout=config.variant_timeout)
+    for r in archive.records:  # identical C is measured once, across sessions too
+        if r.fitness.c_hash:
+            evaluator.known.setdefault(r.fitness.c_hash, r.fitness)
+    ui.note(f"searching on {executor_workers(ex)} worker(s)"
+            + (f", {config.minutes:g} min budget" if budget else ""))
+    for i, sc in enumerate(searches):
+        deadline = None
+        if budget is not None:
+            share = 1.0 - config.dorn_share if (config.dorn and i == 0) else 1.0
+            deadline = start + budget * share
+        t0 = time.monotonic()
+        outcomes[sc.name] = Search(problem.space, sc, evaluator, archive, deadline,
+                                   ui.progress).run()
+        ui.close()
+        oc = outcomes[sc.name]
+        ui.note(f"{sc.name}: {oc.generations_done} generation(s), {oc.evaluated} variants "
+                f"({oc.new} new)" + ("" if oc.complete else ", stopped by the time budget"))
+        session["wall_seconds"][sc.name] = time.monotonic() - t0
+        session["new"][sc.name] = outcomes[sc.name].new
+        _write_json(out / "tune.json", state)
+    return outcomes, problem, archive, searches
+
+
+def _search_stats(state: dict, archive: Archive, outcomes: dict) -> dict:
+    stats = {}
+    for name, oc in outcomes.items():
+        recs = archive.of(name)
+        wall = sum(s["wall_seconds"].get(name, 0.0) for s in state["sessions"])
+        new = sum(s["new"].get(name, 0) for s in state["sessions"])
+        stats[name] = {"evaluated": len(recs),
+                       "unique": len({r.fitness.c_hash for r in recs if r.fitness.c_hash}),
+                       "failures": sum(1 for r in recs if not r.fitness.ok),
+                       "generations": oc.generations_done, "complete": oc.complete,
+                       "wall_seconds": wall,
+                       "per_minute": new / (wall / 60.0) if wall > 0 else None}
+    return stats
+
+
+def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Archive,
+               searches: list[SearchConfig], ui: UI) -> dict:
+    from shd_backend_c.measure import MeasurePool
+    from shd_render.images import write_image
+
+    s = config.frames
+    images = out / "images"
+    sched_dir = out / "schedules"
+    images.mkdir(exist_ok=True)
+    sched_dir.mkdir(exist_ok=True)
+    failures = [{"search": r.search, "id": r.id, "reason": r.fitness.reason, "genome": r.genome}
+                for r in archive.records if not r.fitness.ok]
+    with MeasurePool(timeout=config.variant_timeout) as pool:
+        h = FrameHarness(dag, s, pool, out / "measured.jsonl", config.variant_timeout, ui.note)
+        truth = h.truth(s.time_frame, s.paths[0])
+        write_image(images / f"truth-t{s.time_frame:g}.png", truth)
+        for t in s.times:  # all ground truths first: each can take minutes, show it up front
+            for p in s.paths:
+                h.truth(t, p)
+
+        total = 1 + len(SS_COUNTS) + sum(
+            len(frontier([(r.fitness.time, r.fitness.error, r.id)
+                          for r in archive.of(sc.name) if r.fitness.ok])) for sc in searches)
+        count = iter(range(1, total + 1))
+
+        def measured(label: str, slug: str, program) -> dict:
+            ui.note(f"  [{next(count)}/{total}] {label}")
+            m, image = h.measure(program)
+            row = {"label": label, **m.to_json(), "image": None}
+            if image is not None:
+                write_image(images / f"{slug}.png", image)
+                row["image"] = f"images/{slug}.png"
+            else:
+                failures.append({"search": "re-measure", "id": None, "reason": m.reason,
+                                 "genome": label})
+            return row
+
+        plain = measured("plain", "plain", dag)
+        ss = []
+        for n in SS_COUNTS:
+            frame = Frame(s.width, s.height, s.time_frame, s.paths[0])
+            prog = supersampled_program(dag, n, stream_seed(STREAM_SS, frame))
+            ss.append({**measured(f"SS{n}", f"ss{n}", prog), "samples": n})
+        fronts = {}
+        for sc in searches:
+            rows = []
+            recs = archive.of(sc.name)
+            by_id = {r.id: r for r in recs}
+            tuning_front = frontier([(r.fitness.time, r.fitness.error, r.id)
+                                     for r in recs if r.fitness.ok])
+            for rid in tuning_front:
+                r = by_id[rid]
+                genome = parse_genome(r.genome)
+                schedule = problem.space.schedule(genome)
+                path = sched_dir / f"{sc.name}-{rid}.json"
+                path.write_text(schedule.dumps() + "\n")
+                prog = lower(dag, schedule, problem.sigmas, problem.lower_config()).dag
+                fams, rhos = family_counts(genome, problem.space)
+                rows.append({**measured(f"{sc.name} #{rid}", f"{sc.name}-{rid}", prog),
+                             "id": rid, "schedule": f"schedules/{sc.name}-{rid}.json",
+                             "tuning": {"time_us": r.fitness.time, "error": r.fitness.error},
+                             "genes": fams, "rho": rhos})
+            fronts[sc.name] = rows
+    base = plain["frame_ms"]
+    for row in [plain, *ss, *fronts.get("ours", []), *fronts.get("dorn", [])]:
+        row["ratio"] = row["frame_ms"] / base if row["frame_ms"] and base else None
+    final = {name: _final_frontier(rows) for name, rows in fronts.items()}
+    return {"shader": config.shader,
+            "scene": {"geometry": config.geometry, "parallax": config.parallax},
+            "frame": {"width": s.width, "height": s.height, "times": list(s.times),
+                      "time_frame": s.time_frame, "paths": list(s.paths),
+                      "truth_samples": s.truth_samples},
+            "tuning_set": {"points": config.tuning.points,
+                           "truth_samples": config.tuning.truth_samples,
+                           "approximable_nodes": len(problem.space)},
+            "machine": machine(), "threads": s.threads,
+            "truth_images": {f"{s.time_frame:g}": f"images/truth-t{s.time_frame:g}.png"},
+            "plain": plain, "supersampling": ss,
+            "ours": final.get("ours", []), "dorn": final.get("dorn", []),
+            "tuning_frontier_sizes": {k: len(v) for k, v in fronts.items()},
+            "failures": failures,
+            "headline": headline(final.get("ours", []), final.get("dorn", []), ss)}
+
+
+def _final_frontier(rows: list[dict]) -> list[dict]:
+    """The frontier recomputed on the re-measured (frame time, mean error)."""
+    ok = [r for r in rows if r["ok"] and r["frame_ms"] is not None and r["error"] is not None]
+    keep = set(frontier([(r["frame_ms"], r["error"], r["id"]) for r in ok]))
+    return sorted((r for r in ok if r["id"] in keep), key=lambda r: r["frame_ms"])
+
+
+def headline(ours: list[dict], dorn: list[dict], ss: list[dict]) -> dict:
+    """§9.7: Ours*, Dorn*, SS* and the matched-error speed-ups."""
+    out = {"ours_star": None, "dorn_star": None, "ss_star": None,
+           "speedups": {str(r["samples"]): None for r in ss}}
+    if ours:
+        low = min(r["error"] for r in ours)
+        star = min((r for r in ours if r["error"] <= 1.25 * low), key=lambda r: r["frame_ms"])
+        out["ours_star"] = star["id"]
+        timed = [r for r in ss if r["ok"] and r["frame_ms"] is not None]
+        if timed:
+            out["ss_star"] = min(timed, key=lambda r: abs(r["frame_ms"] - star["frame_ms"]))[
+                "samples"]
+    if dorn:
+        out["dorn_star"] = min(dorn, key=lambda r: r["error"])["id"]
+    for r in ss:
+        if not r["ok"] or r["error"] is None:
+            continue
+        good = [o for o in ours if o["error"] <= r["error"]]
+        if good:
+            fastest = min(good, key=lambda o: o["frame_ms"])
+            out["speedups"][str(r["samples"])] = r["frame_ms"] / fastest["frame_ms"]
+    return out
+
