@@ -99,3 +99,18 @@ def test_tune_missing_shader(tmp_path, capsys):
     rc = main(["tune", str(tmp_path / "nope.shd"), "-o", str(tmp_path / "o")])
     assert rc == 1 and "no such file" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.gcc
+def test_tune_through_a_real_dask_cluster(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        out = tmp_path / "dask"
+        args = [a if a != "2" else "1" for a in TINY]  # one generation
+        rc = main(["tune", CHECKER, "--scene", "plane", *args, "--no-dorn",
+                   "--executor", cluster.scheduler_address, "-o", str(out)])
+        assert rc == 0
+    data = json.loads((out / "frontier.json").read_text())
+    assert data["search"]["ours"]["evaluated"] == 8 and data["search"]["ours"]["failures"] == 0
+    assert data["ours"] and data["dorn"] == []
