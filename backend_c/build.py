@@ -17,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import signal
 import subprocess
 import tempfile
 from functools import lru_cache
@@ -73,6 +74,32 @@ def cache_key(source: str, flags=FLAGS, cc: str = CC) -> str:
     return h.hexdigest()[:24]
 
 
+COMPILE_TIMEOUT = 600.0  # seconds
+
+
+def _run_compiler(cmd: list[str], timeout: float) -> tuple[int, str]:
+    """Run the compiler in its own process group, so that a timeout or an interrupt kills
+    the whole group: killing only the gcc driver would leave cc1 running as an orphan."""
+    try:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True)
+    except OSError as exc:
+        raise BuildError(f"cannot run the C compiler: {exc}") from None
+    try:
+        _, stderr = proc.communicate(timeout=timeout)
+    except BaseException as exc:  # a timeout, Ctrl-C, or SIGTERM turned into an exception
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.communicate()
+        if isinstance(exc, subprocess.TimeoutExpired):
+            raise BuildError(f"the C compiler ran longer than {timeout:g} s and was "
+                             "stopped") from None
+        raise
+    return proc.returncode, stderr
+
+
 def build(source: str, flags=FLAGS, cc: str = CC) -> Path:
     """Path of a shared library for `source`, compiling only on a cache miss."""
     key = cache_key(source, flags, cc)
@@ -91,13 +118,10 @@ def build(source: str, flags=FLAGS, cc: str = CC) -> Path:
         c_file.write_text(source)
         tmp_lib = Path(tmp) / "out.so"
         cmd = [cc, *flags, "-I", str(PRELUDE.parent), str(c_file), "-o", str(tmp_lib), *LIBS]
-        try:
-            r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-        except (OSError, subprocess.TimeoutExpired) as exc:
-            raise BuildError(f"cannot run the C compiler: {exc}") from None
-        if r.returncode != 0:
+        returncode, stderr = _run_compiler(cmd, COMPILE_TIMEOUT)
+        if returncode != 0:
             kept = out_dir / f"failed-{key}.c"
             shutil.copyfile(c_file, kept)
-            raise BuildError(f"gcc failed with exit code {r.returncode}", r.stderr, kept)
+            raise BuildError(f"gcc failed with exit code {returncode}", stderr, kept)
         os.replace(tmp_lib, lib)  # atomic: a concurrent builder of the same key is harmless
     return lib

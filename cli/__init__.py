@@ -2,12 +2,14 @@
 
 Exit codes: 0 success; 1 an error in the user's program or inputs (syntax, types, missing
 file, a value that does not fit a parameter); 2 a usage error (unknown option, malformed
-argument); 70 an internal error (a bug in shd); 130 interrupted.
+argument); 70 an internal error (a bug in shd); 130 interrupted; 143 terminated (SIGTERM).
 """
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 import traceback
 
 from shd_lang.diagnostics import InternalError, ShdError
@@ -16,6 +18,15 @@ from .args import build_parser
 from .errors import UsageError
 
 EXIT_OK, EXIT_USER, EXIT_USAGE, EXIT_INTERNAL, EXIT_INTERRUPT = 0, 1, 2, 70, 130
+EXIT_TERMINATED = 143
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised like Ctrl-C so that worker pools and compilers are cleaned up."""
+
+
+def _terminate(signum, frame):
+    raise Terminated
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -24,6 +35,10 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse has printed the usage message
         return EXIT_OK if exc.code == 0 else EXIT_USAGE
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _terminate)
+    else:
+        previous = None
     try:
         return args.handler(args) or EXIT_OK
     except ShdError as exc:
@@ -41,6 +56,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("shd: interrupted", file=sys.stderr)
         return EXIT_INTERRUPT
+    except Terminated:
+        print("shd: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
     except (InternalError, Exception) as exc:  # noqa: BLE001 - the last line of defence
         print(f"shd: internal error: {type(exc).__name__}: {exc}\n"
               "This is a bug in shd, not in your program. Set SHD_TRACEBACK=1 to see the "
@@ -48,6 +66,9 @@ def main(argv: list[str] | None = None) -> int:
         if os.environ.get("SHD_TRACEBACK"):
             traceback.print_exc()
         return EXIT_INTERNAL
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def run() -> None:

@@ -276,3 +276,30 @@ def test_cli_backend_c_matches_interp(capsys, tmp_path):
     assert main(["emit-c", str(ROOT / "examples" / "rings.shd"), "--sigma", "x=0.5",
                  "--varying", "x,y", "-o", str(out)]) == 0
     assert "SHD_EXPORT int shd_eval(" in out.read_text()
+
+
+def test_a_compiler_timeout_kills_the_whole_compiler_process_group(tmp_path):
+    """Killing only the gcc driver on a timeout used to leave cc1 running as an orphan."""
+    import os
+    import time
+
+    from shd_backend_c.build import BuildError, _run_compiler
+
+    pid_file = tmp_path / "child.pid"
+    fake = tmp_path / "fake-cc"
+    fake.write_text(f"#!/bin/sh\nsleep 60 &\necho $! > {pid_file}\nwait\n")
+    fake.chmod(0o755)
+    start = time.monotonic()
+    with pytest.raises(BuildError, match="ran longer than 0.5 s"):
+        _run_compiler([str(fake)], 0.5)
+    assert time.monotonic() - start < 10
+    child = int(pid_file.read_text())
+    for _ in range(50):  # the child is killed; give the kernel a moment to reap it
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        with open(f"/proc/{child}/stat") as fh:  # a zombie awaiting its (init) parent is dead
+            assert fh.read().split()[2] == "Z"

@@ -114,3 +114,39 @@ def test_tune_through_a_real_dask_cluster(tmp_path):
     data = json.loads((out / "frontier.json").read_text())
     assert data["search"]["ours"]["evaluated"] == 8 and data["search"]["ours"]["failures"] == 0
     assert data["ours"] and data["dorn"] == []
+
+
+@pytest.mark.gcc
+def test_a_terminated_tune_leaves_no_processes_and_resumes(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "shd_cli", "tune", CHECKER, "--scene", "plane", *TINY,
+           "--no-dorn", "-o", str(out)]
+    proc = subprocess.Popen(cmd, start_new_session=True, stderr=subprocess.PIPE, text=True)
+    archive = out / "archive.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if archive.exists() and archive.read_text().count("\n") >= 2:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, proc.stderr.read()
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143 and "terminated" in err and "Traceback" not in err
+    for _ in range(100):  # every worker of the tune (same process group) is gone
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail("processes of the terminated tune are still running")
+    kept = archive.read_text().splitlines()
+    assert len(kept) >= 2
+    assert main(["tune", CHECKER, "--scene", "plane", *TINY, "--no-dorn", "-o", str(out)]) == 0
+    assert archive.read_text().splitlines()[:len(kept)] == kept
