@@ -54,8 +54,8 @@ def literal(x: float) -> str:
 
 
 class _Emitter:
-    def __init__(self, dag: Dag, layout: Layout, inject: str | None):
-        self.dag, self.layout, self.inject = dag, layout, inject
+    def __init__(self, dag: Dag, layout: Layout, inject: str | None, lazy: bool = True):
+        self.dag, self.layout, self.inject, self.lazy = dag, layout, inject, lazy
         self.index = {nid: i for i, nid in enumerate(dag.nodes)}
         self.var_slot = {key: k for k, key in enumerate(layout.varying)}
         self.uni_slot = {key: k for k, key in enumerate(layout.uniform)}
@@ -90,16 +90,80 @@ class _Emitter:
                 out.add(nid)
         return out
 
+    def branch_paths(self, moving: set[NodeId]) -> dict[NodeId, tuple]:
+        """For each per-point node, the nest of select branches it is only needed in: a
+        tuple of (select id, 1 or 2) from the outermost branch in, () if needed outside.
+        A node used by the then-side of a select (and only there, directly or through
+        other such nodes) is computed inside that branch, so the other side costs nothing."""
+        dag = self.dag
+        uses: dict[NodeId, list[tuple[NodeId, int]]] = {}
+        for nid, node in dag.nodes.items():
+            if nid in moving:
+                for k, a in enumerate(node.args):
+                    uses.setdefault(a, []).append((nid, k))
+        outputs = set(dag.outputs)
+        paths: dict[NodeId, tuple] = {}
+        for nid in reversed(list(dag.nodes)):
+            if nid not in moving:
+                continue
+            if nid in outputs or dag.nodes[nid].op in ("mc_mean", "mc_var", "input"):
+                paths[nid] = ()
+                continue
+            common = None
+            for user, k in uses.get(nid, ()):
+                unode = dag.nodes[user]
+                here = paths[user]
+                if unode.op == "select" and k in (1, 2) and unode.args[1] != unode.args[2]:
+                    here = here + ((user, k),)
+                if common is None:
+                    common = here
+                else:
+                    n = 0
+                    while n < min(len(common), len(here)) and common[n] == here[n]:
+                        n += 1
+                    common = common[:n]
+                if not common:
+                    break
+            paths[nid] = common or ()
+        return paths
+
+    def emit_level(self, path: tuple, members: dict[tuple, list], out: list[str],
+                   indent: str) -> None:
+        dag = self.dag
+        for nid in members.get(path, ()):
+            node = dag.nodes[nid]
+            lines = self.line_directive(nid, dag.spans, self._body_section)
+            then_p, else_p = path + ((nid, 1),), path + ((nid, 2),)
+            if node.op == "select" and (members.get(then_p) or members.get(else_p)):
+                c, a, b = (self.name(x) for x in node.args)
+                v = self.name(nid)
+                lines.append(f"double {v};")
+                lines.append(f"if ({c} != 0.0) {{")
+                out += [indent + ln for ln in lines]
+                self.emit_level(then_p, members, out, indent + "  ")
+                out += [f"{indent}  {v} = {a};", f"{indent}}} else {{"]
+                self.emit_level(else_p, members, out, indent + "  ")
+                out += [f"{indent}  {v} = {b};", f"{indent}}}"]
+                self.last_line[id(self._body_section)] = None
+                continue
+            out += [indent + ln for ln in lines + self.statement(nid, node)]
+
     def emit(self) -> str:
         dag = self.dag
         moving = self.varying_nodes()
         hoisted, body = [], []
+        self._body_section = body
+        paths = self.branch_paths(moving) if self.lazy else {nid: () for nid in moving}
+        members: dict[tuple, list] = {}
         for nid, node in dag.nodes.items():
             if node.op == "const":
                 continue
-            target = body if nid in moving else hoisted
-            target += self.line_directive(nid, dag.spans, target)
-            target += self.statement(nid, node)
+            if nid in moving:
+                members.setdefault(paths[nid], []).append(nid)
+                continue
+            hoisted += self.line_directive(nid, dag.spans, hoisted)
+            hoisted += self.statement(nid, node)
+        self.emit_level((), members, body, "")
         out_lines = [f"    out[(int64_t){k} * n + i] = {self.name(o)};"
                      for k, o in enumerate(dag.outputs)]
         lines = [
@@ -219,8 +283,11 @@ def _c_comment(text: str) -> str:
     return text.replace("*/", "* /")
 
 
-def emit(dag: Dag, varying=None, inject: str | None = None) -> tuple[str, Layout]:
+def emit(dag: Dag, varying=None, inject: str | None = None,
+         lazy: bool = True) -> tuple[str, Layout]:
     """C source for `dag` and its input layout. `varying`: names of per-point inputs
-    (default: all). `inject` ("segv" or "hang") is a test-only hook for failure tests."""
+    (default: all). `inject` ("segv" or "hang") is a test-only hook for failure tests.
+    `lazy`: compute what only one side of a select needs inside that side's branch
+    (False: every node unconditionally, for comparison)."""
     layout = Layout.of(dag, [d.name for d in dag.inputs] if varying is None else varying)
-    return _Emitter(dag, layout, inject).emit(), layout
+    return _Emitter(dag, layout, inject, lazy).emit(), layout

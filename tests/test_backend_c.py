@@ -303,3 +303,31 @@ def test_a_compiler_timeout_kills_the_whole_compiler_process_group(tmp_path):
     else:
         with open(f"/proc/{child}/stat") as fh:  # a zombie awaiting its (init) parent is dead
             assert fh.read().split()[2] == "Z"
+
+
+LAZY_SRC = """
+float main(float x, float y) {
+  float shared = sin(x * y);                  // used on both sides of the outer select
+  float a = x > 0.0 ? exp(shared) + cos(y) : log(abs(y) + 1.0) * shared;
+  float b = y > 0.5 ? (x > 1.0 ? sqrt(abs(x)) * tan(y) : a * a) : 1.0 / (x - 2.0);
+  float c = x < -1.0 ? sqrt(-x) : shared;     // sqrt(-x) would be NaN on the unused side
+  return a + b + c + (x > y ? shared : -shared);
+}
+"""
+
+
+@pytest.mark.gcc
+def test_select_branches_are_computed_lazily_and_agree_with_the_interpreter():
+    dag = compile_source(LAZY_SRC)
+    source, _ = emit(dag)
+    assert source.count("if (") >= 4  # each select with work of its own gets a branch
+    rng = np.random.default_rng(3)
+    pts = {"x": rng.uniform(-3, 3, 4000), "y": rng.uniform(-2, 2, 4000)}
+    lazy = compile_dag(dag).run(np.stack([pts["x"], pts["y"]]))
+    source_eager, layout = emit(dag, lazy=False)
+    assert "if (" not in source_eager
+    from shd_backend_c.load import Program
+
+    eager = Program(build(source_eager), layout).run(np.stack([pts["x"], pts["y"]]))
+    np.testing.assert_array_equal(lazy, eager)  # the same operations, just fewer of them
+    assert_agree(lazy, evaluate(dag, pts), "lazy selects")

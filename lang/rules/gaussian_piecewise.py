@@ -16,9 +16,12 @@ from .registry import rule
 from .stat import NodeCtx, Stat
 
 TWO_PI = 2.0 * math.pi
-FRACT_SWITCH = 0.25  # pieces below this sigma, Fourier above: each needs <= 7 terms
-PIECES = range(-3, 4)
-HARMONICS = range(1, 8)
+FRACT_SWITCH = 0.25  # pieces below this sigma, Fourier above
+# With m = mu - floor(mu) in [0, 1) and sigma < 1/4, pieces n = -2..2 reach at least 2 = 8 sd
+# beyond m on both sides (the dropped tail is below 1e-15); above 1/4, harmonic k is damped
+# by exp(-2 pi^2 k^2 sigma^2) <= exp(-1.23 k^2), so after k = 4 the rest is below 1e-14.
+PIECES = range(-2, 3)
+HARMONICS = range(1, 5)
 BIG = 2.0 ** 52  # every double this large is an integer
 
 
@@ -51,7 +54,7 @@ def fract_moments(mu: F, sigma: F) -> tuple[F, F, F]:
 
 @rule("gaussian", "fract")
 def fract_rule(ctx: NodeCtx) -> Stat:
-    """Exact: 7 pieces of the §1.6 recipe for sigma < 0.25, 7 Fourier harmonics above."""
+    """Exact: 5 pieces of the §1.6 recipe for sigma < 0.25, 4 Fourier harmonics above."""
     s = ctx.args[0]
     mean, var, _ = fract_moments(s.mean, s.sigma)
     return Stat(mean, var)
