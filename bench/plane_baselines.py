@@ -28,6 +28,7 @@ from shd_render.errors import rmse
 from shd_render.frame import STREAM_SS, Frame, render, stream_seed, supersampled_program
 from shd_render.images import write_image
 from shd_render.truth import ground_truth
+from shd_tuner.machine import cpu_model
 
 ROOT = Path(__file__).resolve().parent.parent
 SHADERS = ["bricks", "checkerboard", "circles", "color_circles", "fire", "quadratic_sine", "zigzag"]
@@ -43,16 +44,6 @@ def frame_time(pool: MeasurePool, dag, frame: Frame, threads: int) -> float:
     if not m.ok:
         raise RuntimeError(m.reason)
     return m.seconds_per_point * frame.width * frame.height
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def main() -> None:

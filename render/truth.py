@@ -39,13 +39,19 @@ def ground_truth(dag: Dag, frame: Frame, samples: int = 1000, backend: str = "c"
     prog = supersampled_program(dag, samples, stream_seed(STREAM_GT, frame))
     image = render(prog, frame, backend, threads, warmup=False).image
     seconds = time.perf_counter() - start
+    save_npy(path, image)
+    return image, seconds, False
+
+
+def save_npy(path: Path, array: np.ndarray) -> None:
+    """Write an .npy file atomically (a temporary name in the same folder, then a rename), so
+    concurrent writers and readers of the cache never see half a file."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".gt-", suffix=".npy", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=".shd-", suffix=".npy", dir=path.parent)
     os.close(fd)
     try:
-        np.save(tmp, image)
+        np.save(tmp, array)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
-    return image, seconds, False

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,7 +20,7 @@ from shd_lang.rules.lower import LowerConfig
 from shd_lang.rules.sampled import estimate_correlations
 from shd_render.errors import rmse
 from shd_render.frame import SUITE_SEED, sigmas_of, supersampled_program
-from shd_render.truth import program_key, truth_dir
+from shd_render.truth import program_key, save_npy, truth_dir
 
 from .genome import GeneSpace
 
@@ -121,15 +120,7 @@ def points_truth(dag: Dag, tuning: TuningSet, points: np.ndarray,
     out = prog.run(var, uni, 0, threads or os.cpu_count() or 1)
     truth = np.clip(out, 0.0, 1.0)
     seconds = time.perf_counter() - start
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tune-gt-", suffix=".npy", dir=path.parent)
-    os.close(fd)
-    try:
-        np.save(tmp, truth)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    save_npy(path, truth)
     return truth, seconds, False
 
 
