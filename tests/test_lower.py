@@ -180,3 +180,52 @@ def test_bad_rule_names_and_params():
         lower(dag, Schedule.uniform("gaussian:rho=weird"), {"x": 0.1})
     with pytest.raises(CompileError, match="sigma of 'x' must be finite"):
         lower(dag, Schedule.uniform("gaussian"), {"x": -1.0})
+
+
+def _units_acyclic(dag, groups) -> bool:
+    """Kahn's algorithm on the graph with each mc group contracted to one unit."""
+    unit = {nid: groups.get(nid, nid) for nid in dag.nodes}
+    deps = {u: set() for u in unit.values()}
+    for nid, node in dag.nodes.items():
+        deps[unit[nid]].update(unit[a] for a in node.args if unit[a] != unit[nid])
+    users = {u: [] for u in deps}
+    for u, ds in deps.items():
+        for d in ds:
+            users[d].append(u)
+    pending = {u: len(ds) for u, ds in deps.items()}
+    ready = [u for u, k in pending.items() if k == 0]
+    done = 0
+    while ready:
+        u = ready.pop()
+        done += 1
+        for w in users[u]:
+            pending[w] -= 1
+            if pending[w] == 0:
+                ready.append(w)
+    return done == len(deps)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_mc_groups_never_depend_on_each_other_in_a_cycle(seed):
+    """Random per-node mc choices on a scene program: the contracted graph stays acyclic.
+    (Each group being convex on its own is not enough: two groups can depend on each other
+    through different members. A tuner schedule once hit exactly that.)"""
+    import random
+
+    from shd_lang.rules.mc import mc_groups
+    from shd_lang.scene import Scene, compile_scene
+    from shd_render.frame import sigmas_of
+    from shd_tuner.genome import Gene, GeneSpace
+
+    root = __import__("pathlib").Path(__file__).resolve().parent.parent
+    dag = compile_scene(root / "examples" / "checkerboard.shd", Scene("plane", "ripples"))
+    space = GeneSpace.of(dag, {"x", "y"})
+    rng = random.Random(seed)
+    for _ in range(60):
+        share = rng.random()
+        mc_n = {nid: rng.choice((2, 4)) for nid in space.nodes if rng.random() < share}
+        groups = mc_groups(dag, mc_n)
+        assert set(groups) == set(mc_n) and _units_acyclic(dag, groups)
+    genome = tuple(space.canonical(i, Gene(rng.choice(("exact", "mc", "gaussian")), "zero", 2))
+                   for i in range(len(space)))
+    lower(dag, space.schedule(genome), sigmas_of(dag), LowerConfig(want_variance=False))

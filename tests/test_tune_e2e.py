@@ -150,3 +150,16 @@ def test_a_terminated_tune_leaves_no_processes_and_resumes(tmp_path):
     assert len(kept) >= 2
     assert main(["tune", CHECKER, "--scene", "plane", *TINY, "--no-dorn", "-o", str(out)]) == 0
     assert archive.read_text().splitlines()[:len(kept)] == kept
+
+
+def test_a_compiler_bug_in_one_variant_is_a_recorded_failure():
+    """An internal error while lowering one genome is a failed fitness with the reason,
+    not the end of the tune."""
+    from shd_tuner.evaluate import CEvaluator
+
+    class Broken(CEvaluator):
+        def program(self, genome):
+            raise AssertionError("boom")
+
+    (fit,) = Broken(problem=None, executor=None).evaluate([()])
+    assert not fit.ok and "internal error in shd" in fit.reason and "boom" in fit.reason

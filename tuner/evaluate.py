@@ -51,6 +51,10 @@ class CEvaluator:
             except CompileError as exc:
                 results.append(Fitness.failed("lowering error: " + exc.render().splitlines()[0]))
                 continue
+            except Exception as exc:  # noqa: BLE001 - a compiler bug costs one variant, not the tune
+                results.append(Fitness.failed(f"internal error in shd (a bug): "
+                                              f"{type(exc).__name__}: {exc}"))
+                continue
             key = cache_key(source)
             results.append(key)
             if key in self.known or key in pending:

@@ -13,48 +13,73 @@ from ..dag import Dag, DagBuilder, NodeId
 
 
 def mc_groups(dag: Dag, mc_n: dict[NodeId, int]) -> dict[NodeId, int]:
-    """Assign a group index to every node with an mc(n) choice."""
-    group: dict[NodeId, int] = {}
-    members: dict[int, set[NodeId]] = {}
-    exited: dict[NodeId, frozenset[int]] = {}  # groups reached through a non-member path
-    grp_exited: dict[int, set[int]] = {}
-    next_id = 0
+    """Assign a group index to every node with an mc(n) choice.
+
+    Every node outside the groups is its own unit; the graph of units (each group contracted
+    to one unit) must stay acyclic, or the groups could not be evaluated in any order. So
+    each unit keeps the set of units it depends on, transitively (a bitset: a Python int), and
+    a node joins (or merges) a group only when none of its other inputs depends on that group.
+    Convexity of every single group is not enough: two groups can each be convex and still
+    depend on each other through different members.
+    """
+    order = {nid: i for i, nid in enumerate(dag.nodes)}
+    unit: dict[NodeId, int] = {}  # node -> unit id (its own index, or a group id)
+    reach: dict[int, int] = {}  # unit -> bitset of the units it depends on, transitively
+    members: dict[int, list[NodeId]] = {}
+    group_n: dict[int, int] = {}
+    next_group = len(order)
     for nid, node in dag.nodes.items():
-        through = set()
-        for a in node.args:
-            through |= exited.get(a, frozenset())
+        deps = {unit[a] for a in node.args}
         n = mc_n.get(nid)
-        if n is None:
-            for a in node.args:
-                if a in group:
-                    through.add(group[a])
-            exited[nid] = frozenset(through)
-            continue
-        cands = sorted({group[a] for a in node.args if a in group and mc_n.get(a) == n} - through)
         chosen = None
-        for g in cands:
+        if n is not None:
+            def blocked(g: int) -> bool:  # another input depends on g: joining g makes a cycle
+                return any(d != g and (reach[d] >> g) & 1 for d in deps)
+
+            for g in sorted(d for d in deps if group_n.get(d) == n and not blocked(d)):
+                if chosen is None:
+                    chosen = g
+                elif not (reach[g] >> chosen) & 1 and not (reach[chosen] >> g) & 1:
+                    _merge(g, chosen, unit, reach, members)
+                    deps = {chosen if d == g else d for d in deps}
             if chosen is None:
-                chosen = g
-            elif chosen not in grp_exited[g] and g not in grp_exited[chosen]:
-                for m in members.pop(g):  # merge g into chosen
-                    group[m] = chosen
-                    members[chosen].add(m)
-                grp_exited[chosen] |= grp_exited.pop(g)
-        if chosen is None:
-            chosen, next_id = next_id, next_id + 1
-            members[chosen] = set()
-            grp_exited[chosen] = set()
-        group[nid] = chosen
-        members[chosen].add(nid)
-        grp_exited[chosen] |= through
-        outside = {group[a] for a in node.args if a in group and group[a] != chosen}
-        exited[nid] = frozenset(through | outside)
+                chosen, next_group = next_group, next_group + 1
+                members[chosen], group_n[chosen], reach[chosen] = [], n, 0
+            members[chosen].append(nid)
+            u = chosen
+        else:
+            u = order[nid]
+            reach[u] = 0
+        unit[nid] = u
+        new = 0
+        for d in deps:
+            if d != u:
+                new |= reach[d] | (1 << d)
+        if new & ~reach[u]:
+            reach[u] |= new
+            if u in members:  # everything that depends on the group now depends on more
+                for w, r in reach.items():
+                    if (r >> u) & 1:
+                        reach[w] = r | reach[u]
+    group = {nid: unit[nid] for nid in mc_n if nid in unit and unit[nid] in members}
     # Renumber densely in order of first appearance, for deterministic output.
-    order: dict[int, int] = {}
+    dense: dict[int, int] = {}
     for nid in dag.nodes:
-        if nid in group and group[nid] not in order:
-            order[group[nid]] = len(order)
-    return {nid: order[g] for nid, g in group.items()}
+        if nid in group and group[nid] not in dense:
+            dense[group[nid]] = len(dense)
+    return {nid: dense[g] for nid, g in group.items()}
+
+
+def _merge(g: int, into: int, unit: dict, reach: dict, members: dict) -> None:
+    """Merge group g into group `into`: one unit, depending on what either depended on."""
+    for m in members.pop(g):
+        unit[m] = into
+        members[into].append(m)
+    reach[into] |= reach.pop(g)
+    bit, into_bit = 1 << g, 1 << into
+    for w, r in reach.items():
+        if r & (bit | into_bit):
+            reach[w] = (r & ~bit) | into_bit | reach[into]
 
 
 def build_region(dag: Dag, members: list[NodeId], needed: list[NodeId], random: set[NodeId]):
