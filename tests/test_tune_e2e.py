@@ -54,6 +54,9 @@ def test_tune_resumes_without_redoing_work(tuned, capsys):
     rc = main(["tune", CHECKER, "--scene", "plane", *TINY, "-o", str(tuned)])
     assert rc == 0
     assert (tuned / "archive.jsonl").read_text().splitlines() == before  # all replayed
+    assert not (tuned / "measured").exists()  # frames are kept as PNG only, not as arrays
+    data = json.loads((tuned / "frontier.json").read_text())
+    assert all((tuned / r["image"]).is_file() for r in data["ours"] + data["supersampling"])
     state = json.loads((tuned / "tune.json").read_text())
     assert len(state["sessions"]) == 2 and state["sessions"][1]["new"]["ours"] == 0
     # a third generation extends the same search

@@ -8,7 +8,7 @@ per-frame uniforms, then, in an isolated measuring process:
 - error: clamped RMSE against the cached ground truth at each held-out time on path 1, and
   on path 2 for transfer; NaN values count as 0 and are counted.
 Results are cached per (C source, frame settings) in a JSON-lines file, so a resumed tune
-does not measure a variant twice.
+does not measure a variant twice (images are not cached: the caller keeps them as PNG).
 """
 from __future__ import annotations
 
@@ -105,26 +105,25 @@ class FrameHarness:
             self._truth[(time, path)] = np.clip(image, 0.0, 1.0)
         return self._truth[(time, path)]
 
-    def measure(self, program: Dag) -> tuple[Measured, np.ndarray | None]:
-        """The measurement and the t = time_frame path-1 image (None when it failed)."""
+    def measure(self, program: Dag, need_image: bool = True) -> tuple[Measured, np.ndarray | None]:
+        """The measurement and the t = time_frame path-1 image. A measurement found in the
+        cache is not repeated; its image is rendered again (one frame) only if `need_image`.
+        The image is None when the variant failed."""
         source, layout = emit(program, ["x", "y"])
         key = cache_key(source) + "|" + self.s.key()
-        image_path = None
-        if key in self.cache and self.cache_path is not None:
-            hit = self.cache[key]
-            image_path = self.cache_path.parent / hit["image_npy"] if hit.get("image_npy") else None
-            if image_path is None or image_path.exists():
-                image = np.load(image_path) if image_path is not None else None
-                return Measured.from_json(hit["measured"]), image
+        if key in self.cache:
+            m = Measured.from_json(self.cache[key]["measured"])
+            if not (m.ok and need_image):
+                return m, None
+            try:
+                lib = str(build(source))
+            except BuildError as exc:
+                return Measured(False, f"build error: {exc}"), None
+            run = self._run(lib, layout, self.s.time_frame, self.s.paths[0], 1, self.s.threads)
+            return (m, self._image(run.outputs)) if run.ok else (Measured(False, run.reason), None)
         m, image = self._measure(source, layout)
         if self.cache_path is not None:
-            rec = {"key": key, "measured": m.to_json(), "image_npy": None}
-            if image is not None:
-                npy_dir = self.cache_path.parent / "measured"
-                npy_dir.mkdir(exist_ok=True)
-                name = f"{cache_key(source)}.npy"
-                np.save(npy_dir / name, image)
-                rec["image_npy"] = f"measured/{name}"
+            rec = {"key": key, "measured": m.to_json()}
             with self.cache_path.open("a") as fh:
                 fh.write(json.dumps(rec, sort_keys=True) + "\n")
             self.cache[key] = rec

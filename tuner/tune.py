@@ -252,10 +252,12 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
 
         def measured(label: str, slug: str, program) -> dict:
             ui.note(f"  [{next(count)}/{total}] {label}")
-            m, image = h.measure(program)
+            png = images / f"{slug}.png"
+            m, image = h.measure(program, need_image=not png.exists())
             row = {"label": label, **m.to_json(), "image": None}
             if image is not None:
-                write_image(images / f"{slug}.png", image)
+                write_image(png, image)
+            if m.ok:
                 row["image"] = f"images/{slug}.png"
             else:
                 failures.append({"search": "re-measure", "id": None, "reason": m.reason,
