@@ -76,6 +76,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("dirs", nargs="+", type=Path)
     ap.add_argument("-o", "--output", type=Path, required=True)
+    ap.add_argument("--note", action="append", default=[],
+                    help="a paragraph to put under the title (how the tunes were run)")
     args = ap.parse_args()
     lines = ["# shd tune results", "",
              f"Written by `bench/tune_summary.py` from {len(args.dirs)} result directories; "
@@ -83,6 +85,8 @@ def main() -> None:
              "against the ground truth, averaged over the held-out frames; \\* marks Ours\\* "
              "(fastest within 1.25x of our lowest error), Dorn\\* (Dorn's lowest error) and "
              "SS\\* (supersampling closest in time to Ours\\*).", ""]
+    for para in args.note:
+        lines += [para, ""]
     for d in args.dirs:
         if not (d / "frontier.json").is_file():
             sys.exit(f"{d}: no frontier.json (not a finished shd tune directory)")
