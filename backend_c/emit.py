@@ -23,6 +23,12 @@ from shd_lang.ops import OPS
 from shd_lang.rng import stream_key
 
 ENTRY = "shd_eval"
+LAZY_MIN_COST = 8  # a select gets if/else branches only when its sides hold this much work
+# Rough cost of one op in units of an add: what decides whether a branch is worth it.
+_COST = {**{op: 8 for op in ("sin", "cos", "tan", "asin", "acos", "atan", "atan2", "exp", "exp2",
+                             "log", "log2", "pow", "erfc", "expm1", "log1p", "atanh", "div",
+                             "sqrt", "inversesqrt", "mod")},
+         **{op: 200 for op in ("gabor", "gabor_du", "gabor_dv", "gabor_filtered")}, "mc": 1000}
 ABI_VERSION = 1
 ENTRY_DOC = __doc__
 
@@ -132,9 +138,15 @@ class _Emitter:
         dag = self.dag
         for nid in members.get(path, ()):
             node = dag.nodes[nid]
-            lines = self.line_directive(nid, dag.spans, self._body_section)
             then_p, else_p = path + ((nid, 1),), path + ((nid, 2),)
-            if node.op == "select" and (members.get(then_p) or members.get(else_p)):
+            lazy = node.op == "select" and (self._cost.get(then_p, 0) +
+                                            self._cost.get(else_p, 0)) >= LAZY_MIN_COST
+            if node.op == "select" and not lazy:
+                # too little work to be worth a branch: compute both sides, as a ternary
+                self.emit_level(then_p, members, out, indent)
+                self.emit_level(else_p, members, out, indent)
+            lines = self.line_directive(nid, dag.spans, self._body_section)
+            if lazy:
                 c, a, b = (self.name(x) for x in node.args)
                 v = self.name(nid)
                 lines.append(f"double {v};")
@@ -155,11 +167,15 @@ class _Emitter:
         self._body_section = body
         paths = self.branch_paths(moving) if self.lazy else {nid: () for nid in moving}
         members: dict[tuple, list] = {}
+        self._cost: dict[tuple, int] = {}  # work inside each branch, nested branches included
         for nid, node in dag.nodes.items():
             if node.op == "const":
                 continue
             if nid in moving:
                 members.setdefault(paths[nid], []).append(nid)
+                cost = _COST.get(node.op, 1)
+                for k in range(1, len(paths[nid]) + 1):
+                    self._cost[paths[nid][:k]] = self._cost.get(paths[nid][:k], 0) + cost
                 continue
             hoisted += self.line_directive(nid, dag.spans, hoisted)
             hoisted += self.statement(nid, node)

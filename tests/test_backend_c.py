@@ -306,12 +306,13 @@ def test_a_compiler_timeout_kills_the_whole_compiler_process_group(tmp_path):
 
 
 LAZY_SRC = """
+float heavy(float u, float v) { return exp(sin(u) * cos(v)) + log(abs(u * v) + 1.0) * tan(v - u); }
 float main(float x, float y) {
   float shared = sin(x * y);                  // used on both sides of the outer select
-  float a = x > 0.0 ? exp(shared) + cos(y) : log(abs(y) + 1.0) * shared;
-  float b = y > 0.5 ? (x > 1.0 ? sqrt(abs(x)) * tan(y) : a * a) : 1.0 / (x - 2.0);
-  float c = x < -1.0 ? sqrt(-x) : shared;     // sqrt(-x) would be NaN on the unused side
-  return a + b + c + (x > y ? shared : -shared);
+  float a = x > 0.0 ? heavy(shared, y) + cos(y) : heavy(y, x) * shared;
+  float b = y > 0.5 ? (x > 1.0 ? sqrt(abs(x)) * heavy(x, y) : a * heavy(a, x)) : 1.0 / (x - 2.0);
+  float c = x < -1.0 ? heavy(sqrt(-x), y) : shared;  // sqrt(-x): NaN on the unused side
+  return a + b + c + (x > y ? shared : -shared);   // too little work for a branch
 }
 """
 
@@ -320,7 +321,7 @@ float main(float x, float y) {
 def test_select_branches_are_computed_lazily_and_agree_with_the_interpreter():
     dag = compile_source(LAZY_SRC)
     source, _ = emit(dag)
-    assert source.count("if (") >= 4  # each select with work of its own gets a branch
+    assert source.count("if (") == 4  # each select with enough work of its own gets a branch
     rng = np.random.default_rng(3)
     pts = {"x": rng.uniform(-3, 3, 4000), "y": rng.uniform(-2, 2, 4000)}
     lazy = compile_dag(dag).run(np.stack([pts["x"], pts["y"]]))
