@@ -95,5 +95,10 @@ def render(dag: Dag, frame: Frame, backend: str = "c", threads: int = 1,
         prog.run(var, uni, 0, threads, out)
         seconds = time.perf_counter() - start
         lanes = out
+    return Rendered(lanes_to_image(lanes, frame.width, frame.height), seconds)
+
+
+def lanes_to_image(lanes: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Output lanes (lanes, W*H) as an (H, W, 3) image; a grey program is replicated."""
     lanes = lanes[:3] if lanes.shape[0] >= 3 else np.repeat(lanes[:1], 3, axis=0)
-    return Rendered(lanes.T.reshape(frame.height, frame.width, 3), seconds)
+    return lanes.T.reshape(height, width, 3)

@@ -11,6 +11,8 @@ import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from .pareto import frontier
+
 FAIL_TIME, FAIL_ERROR = 1e6, 1e4
 
 
@@ -100,3 +102,10 @@ class Archive:
 
     def of(self, search: str) -> list[Record]:
         return [r for r in self.records if r.search == search]
+
+    def frontier(self, search: str) -> list[Record]:
+        """The search's frontier over every variant it evaluated (failures excluded),
+        fastest first."""
+        recs = {r.id: r for r in self.of(search) if r.fitness.ok}
+        return [recs[i] for i in frontier([(r.fitness.time, r.fitness.error, r.id)
+                                           for r in recs.values()])]

@@ -20,11 +20,12 @@ from shd_backend_c.build import cache_key
 from shd_backend_c.emit import emit
 from shd_lang.diagnostics import CompileError
 from shd_lang.rules.lower import lower
+from shd_render.errors import rmse
 
 from . import worker
 from .archive import Fitness
 from .genome import Genome
-from .problem import TUNE_VARYING, Problem, point_error
+from .problem import TUNE_VARYING, Problem
 
 
 @dataclass
@@ -59,8 +60,8 @@ class CEvaluator:
             results.append(key)
             if key in self.known or key in pending:
                 continue
-            fut = self.executor.submit(worker.run_outputs, source, layout, p.varying(layout),
-                                       p.uniform(layout), self.timeout)
+            fut = self.executor.submit(worker.run_outputs, source, layout, *p.bind(layout),
+                                       self.timeout)
             pending[key] = (source, layout, fut)
         errors: dict[str, tuple[float, int]] = {}
         for key, (source, layout, fut) in pending.items():
@@ -68,12 +69,13 @@ class CEvaluator:
             if not ok:
                 self.known[key] = Fitness.failed(str(value), key)
                 continue
-            errors[key] = point_error(value, p.truth)
+            e = rmse(value, p.truth)  # §9.3: clamped, NaN counted as 0 and counted
+            errors[key] = (e.rmse, e.nan_count)
         for key, (source, layout, _) in pending.items():  # the timing phase, one at a time
             if key not in errors:
                 continue
-            fut = self.executor.submit(worker.run_timing, source, layout, p.varying(layout),
-                                       p.uniform(layout), self.timeout, self.repeats, 1)
+            fut = self.executor.submit(worker.run_timing, source, layout, *p.bind(layout),
+                                       self.timeout, self.repeats, 1)
             ok, value = _result(fut)
             err, nan = errors[key]
             self.known[key] = (Fitness(value * 1e6, err, True, None, nan, key) if ok

@@ -18,7 +18,6 @@ import numpy as np
 from shd_lang.dag import Dag
 from shd_lang.rules.lower import LowerConfig
 from shd_lang.rules.sampled import estimate_correlations
-from shd_render.errors import rmse
 from shd_render.frame import SUITE_SEED, sigmas_of, supersampled_program
 from shd_render.truth import program_key, save_npy, truth_dir
 
@@ -72,13 +71,8 @@ class Problem:
         return LowerConfig(want_variance=False, rho_table=self.rho_table,
                            seed=_seed(STREAM_TUNE_MC))
 
-    def varying(self, layout) -> np.ndarray:
-        rows = {name: self.points[i] for i, name in enumerate(TUNE_VARYING)}
-        return np.stack([rows[name] for name, _ in layout.varying])
-
-    def uniform(self, layout) -> np.ndarray:
-        return np.array([{"path": float(self.tuning.path)}[name] for name, _ in layout.uniform],
-                        dtype=np.float64)
+    def bind(self, layout) -> tuple[np.ndarray, np.ndarray]:
+        return bind_points(self.points, self.tuning.path, layout)
 
     @staticmethod
     def build(dag: Dag, tuning: TuningSet, threads: int = 0) -> "Problem":
@@ -114,9 +108,7 @@ def points_truth(dag: Dag, tuning: TuningSet, points: np.ndarray,
     start = time.perf_counter()
     ss = supersampled_program(dag, tuning.truth_samples, _seed(STREAM_TUNE_GT, tuning.path))
     prog = compile_dag(ss, varying=list(TUNE_VARYING))
-    rows = {name: points[i] for i, name in enumerate(TUNE_VARYING)}
-    var = np.stack([rows[name] for name, _ in prog.layout.varying])
-    uni = np.array([{"path": float(tuning.path)}[name] for name, _ in prog.layout.uniform])
+    var, uni = bind_points(points, tuning.path, prog.layout)
     out = prog.run(var, uni, 0, threads or os.cpu_count() or 1)
     truth = np.clip(out, 0.0, 1.0)
     seconds = time.perf_counter() - start
@@ -124,8 +116,10 @@ def points_truth(dag: Dag, tuning: TuningSet, points: np.ndarray,
     return truth, seconds, False
 
 
-def point_error(outputs: np.ndarray, truth: np.ndarray) -> tuple[float, int]:
-    """§9.3: RMSE of clamp01(outputs) against the truth over points and channels; NaN counts
-    as 0 and is counted."""
-    e = rmse(outputs, truth)
-    return e.rmse, e.nan_count
+def bind_points(points: np.ndarray, path: int, layout) -> tuple[np.ndarray, np.ndarray]:
+    """The (varying, uniform) arrays of a compiled program's layout for the tuning points:
+    x, y, t vary per point; the camera path is the one uniform."""
+    rows = {name: points[i] for i, name in enumerate(TUNE_VARYING)}
+    var = np.stack([rows[name] for name, _ in layout.varying])
+    uni = np.array([{"path": float(path)}[name] for name, _ in layout.uniform], dtype=np.float64)
+    return var, uni

@@ -19,13 +19,15 @@ from typing import Callable
 
 import numpy as np
 
-from shd_backend_c.build import BuildError, build, cache_key
+from shd_backend_c.build import cache_key
 from shd_backend_c.emit import emit
 from shd_backend_c.measure import Job, MeasurePool
 from shd_lang.dag import Dag
 from shd_render.errors import rmse
-from shd_render.frame import Frame
+from shd_render.frame import Frame, lanes_to_image
 from shd_render.truth import ground_truth
+
+from .worker import build_or_reason
 
 
 @dataclass(frozen=True)
@@ -115,10 +117,9 @@ class FrameHarness:
             m = Measured.from_json(self.cache[key]["measured"])
             if not (m.ok and need_image):
                 return m, None
-            try:
-                lib = str(build(source))
-            except BuildError as exc:
-                return Measured(False, f"build error: {exc}"), None
+            lib, reason = build_or_reason(source)
+            if lib is None:
+                return Measured(False, reason), None
             run = self._run(lib, layout, self.s.time_frame, self.s.paths[0], 1, self.s.threads)
             return (m, self._image(run.outputs)) if run.ok else (Measured(False, run.reason), None)
         m, image = self._measure(source, layout)
@@ -140,14 +141,12 @@ class FrameHarness:
                                      want_outputs=True), self.timeout)
 
     def _image(self, outputs: np.ndarray) -> np.ndarray:
-        lanes = outputs[:3] if outputs.shape[0] >= 3 else np.repeat(outputs[:1], 3, axis=0)
-        return lanes.T.reshape(self.s.height, self.s.width, 3)
+        return lanes_to_image(outputs, self.s.width, self.s.height)
 
     def _measure(self, source: str, layout) -> tuple[Measured, np.ndarray | None]:
-        try:
-            lib = str(build(source))
-        except BuildError as exc:
-            return Measured(False, f"build error: {exc}"), None
+        lib, reason = build_or_reason(source)
+        if lib is None:
+            return Measured(False, reason), None
         s = self.s
         n = s.width * s.height
         grey = layout.outputs < 3

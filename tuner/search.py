@@ -17,7 +17,7 @@ from typing import Callable, Protocol, Sequence
 
 from .archive import Archive, Fitness, Record
 from .genome import FAMILIES, MC_COUNTS, RHOS, Gene, Genome, GeneSpace, genome_key
-from .pareto import frontier, ranks
+from .pareto import ranks
 
 
 class Evaluator(Protocol):
@@ -166,10 +166,7 @@ class Search:
         return self.archive.of(self.config.name)
 
     def frontier_records(self) -> list[Record]:
-        recs = self.records()
-        by_id = {r.id: r for r in recs}
-        return [by_id[i] for i in frontier([(r.fitness.time, r.fitness.error, r.id)
-                                            for r in recs if r.fitness.ok])]
+        return self.archive.frontier(self.config.name)
 
     def _report(self) -> None:
         if self.progress is None:

@@ -24,7 +24,7 @@ from typing import Protocol
 from shd_lang.diagnostics import InputError
 from shd_lang.rules.lower import lower
 from shd_lang.scene import Scene, compile_scene
-from shd_render.frame import STREAM_SS, Frame, stream_seed, supersampled_program
+from shd_render.frame import STREAM_SS, stream_seed, supersampled_program
 from shd_render.truth import program_key
 
 from .archive import Archive
@@ -84,17 +84,9 @@ class QuietUI:
         pass
 
 
-def _check_dir_only(out: Path, identity: dict) -> None:
-    """Refuse a foreign or mismatched directory before anything starts."""
-    if (out / "tune.json").exists():
-        _check_dir(out, identity)
-    elif out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise InputError(f"'{out}' exists and is not a shd tune directory; not touching it "
-                         "(choose a new -o DIRECTORY)")
-
-
 def _check_dir(out: Path, identity: dict) -> dict:
-    """The directory's state (new or resumed); refuses foreign or mismatched directories."""
+    """The directory's state (new or resumed); refuses foreign or mismatched directories.
+    Nothing is written: the caller makes the directory once the tune starts."""
     state_path = out / "tune.json"
     if state_path.exists():
         try:
@@ -115,7 +107,6 @@ def _check_dir(out: Path, identity: dict) -> dict:
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise InputError(f"'{out}' exists and is not a shd tune directory; not touching it "
                          "(choose a new -o DIRECTORY)")
-    out.mkdir(parents=True, exist_ok=True)
     return {"version": STATE_VERSION, "identity": identity, "sessions": []}
 
 
@@ -142,9 +133,9 @@ def tune(config: TuneConfig, out: Path, ui: UI = QuietUI()) -> dict:
     out = Path(out)
     dag = compile_scene(config.shader, Scene(config.geometry, config.parallax))
     key = program_key(dag)
-    _check_dir_only(out, config.identity(key))
+    state = _check_dir(out, config.identity(key))
     with make_executor(config.executor, config.workers) as ex:  # fails fast on a bad address
-        state = _check_dir(out, config.identity(key))
+        out.mkdir(parents=True, exist_ok=True)
         outcomes, problem, archive, searches = _search(config, out, dag, key, state, ex, ui)
     ui.note("re-measuring the frontiers and the baselines on full frames")
     result = _remeasure(config, out, dag, problem, archive, searches, ui)
@@ -205,7 +196,7 @@ def _search(config: TuneConfig, out: Path, dag, key: str, state: dict, ex, ui: U
         ui.note(f"{sc.name}: {oc.generations_done} generation(s), {oc.evaluated} variants "
                 f"({oc.new} new)" + ("" if oc.complete else ", stopped by the time budget"))
         session["wall_seconds"][sc.name] = time.monotonic() - t0
-        session["new"][sc.name] = outcomes[sc.name].new
+        session["new"][sc.name] = oc.new
         _write_json(out / "tune.json", state)
     return outcomes, problem, archive, searches
 
@@ -245,9 +236,8 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
             for p in s.paths:
                 h.truth(t, p)
 
-        total = 1 + len(SS_COUNTS) + sum(
-            len(frontier([(r.fitness.time, r.fitness.error, r.id)
-                          for r in archive.of(sc.name) if r.fitness.ok])) for sc in searches)
+        tuning_fronts = {sc.name: archive.frontier(sc.name) for sc in searches}
+        total = 1 + len(SS_COUNTS) + sum(map(len, tuning_fronts.values()))
         count = iter(range(1, total + 1))
 
         def measured(label: str, slug: str, program) -> dict:
@@ -266,30 +256,26 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
 
         plain = measured("plain", "plain", dag)
         ss = []
+        ss_seed = stream_seed(STREAM_SS, s.frame(s.time_frame, s.paths[0]))
         for n in SS_COUNTS:
-            frame = Frame(s.width, s.height, s.time_frame, s.paths[0])
-            prog = supersampled_program(dag, n, stream_seed(STREAM_SS, frame))
+            prog = supersampled_program(dag, n, ss_seed)
             ss.append({**measured(f"SS{n}", f"ss{n}", prog), "samples": n})
         fronts = {}
-        for sc in searches:
+        for name, front in tuning_fronts.items():
             rows = []
-            recs = archive.of(sc.name)
-            by_id = {r.id: r for r in recs}
-            tuning_front = frontier([(r.fitness.time, r.fitness.error, r.id)
-                                     for r in recs if r.fitness.ok])
-            for rid in tuning_front:
-                r = by_id[rid]
+            for r in front:
+                rid = r.id
                 genome = parse_genome(r.genome)
                 schedule = problem.space.schedule(genome)
-                path = sched_dir / f"{sc.name}-{rid}.json"
+                path = sched_dir / f"{name}-{rid}.json"
                 path.write_text(schedule.dumps() + "\n")
                 prog = lower(dag, schedule, problem.sigmas, problem.lower_config()).dag
                 fams, rhos = family_counts(genome, problem.space)
-                rows.append({**measured(f"{sc.name} #{rid}", f"{sc.name}-{rid}", prog),
-                             "id": rid, "schedule": f"schedules/{sc.name}-{rid}.json",
+                rows.append({**measured(f"{name} #{rid}", f"{name}-{rid}", prog),
+                             "id": rid, "schedule": f"schedules/{name}-{rid}.json",
                              "tuning": {"time_us": r.fitness.time, "error": r.fitness.error},
                              "genes": fams, "rho": rhos})
-            fronts[sc.name] = rows
+            fronts[name] = rows
     base = plain["frame_ms"]
     for row in [plain, *ss, *fronts.get("ours", []), *fronts.get("dorn", [])]:
         row["ratio"] = row["frame_ms"] / base if row["frame_ms"] and base else None

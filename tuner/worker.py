@@ -23,7 +23,8 @@ def _pool() -> MeasurePool:
     return _POOL
 
 
-def _build(source: str) -> tuple[str | None, str | None]:
+def build_or_reason(source: str) -> tuple[str | None, str | None]:
+    """(library path, None), or (None, the reason it could not be built)."""
     try:
         return str(build(source)), None
     except BuildError as exc:
@@ -34,7 +35,7 @@ def _build(source: str) -> tuple[str | None, str | None]:
 def run_outputs(source: str, layout: Layout, varying: np.ndarray, uniform: np.ndarray,
                 timeout: float) -> tuple[bool, object]:
     """Build and evaluate once: (True, outputs (lanes, n)) or (False, reason)."""
-    lib, reason = _build(source)
+    lib, reason = build_or_reason(source)
     if lib is None:
         return False, reason
     m = _pool().measure(Job(lib, layout, varying, uniform, repeats=1, warmup=0,
@@ -46,7 +47,7 @@ def run_timing(source: str, layout: Layout, varying: np.ndarray, uniform: np.nda
                timeout: float, repeats: int = 5, threads: int = 1) -> tuple[bool, object]:
     """Build and time: (True, seconds per point, the minimum of `repeats` runs after a warm-up)
     or (False, reason)."""
-    lib, reason = _build(source)
+    lib, reason = build_or_reason(source)
     if lib is None:
         return False, reason
     m = _pool().measure(Job(lib, layout, varying, uniform, repeats=repeats, warmup=1,
