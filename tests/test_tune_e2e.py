@@ -38,10 +38,14 @@ def test_tune_writes_every_report_file(tuned):
     assert errs == sorted(errs, reverse=True)
     for row in data["supersampling"]:
         assert (tuned / row["image"]).is_file()
-    # the Dorn search used only exact and dorn
-    for r in (json.loads(x) for x in (tuned / "archive.jsonl").read_text().splitlines()):
+    # the Dorn search used only exact and dorn, and it ran first (ours starts from its
+    # frontier; with this population the 8 uniform individuals leave no room for that)
+    recs = [json.loads(x) for x in (tuned / "archive.jsonl").read_text().splitlines()]
+    for r in recs:
         if r["search"] == "dorn":
             assert set(r["genome"].split(",")) <= {"e", "d"}
+    assert [r["search"] for r in recs] == sorted((r["search"] for r in recs),
+                                                  key=lambda name: name != "dorn")
     html = (tuned / "report.html").read_text()
     assert "Failures" in html and "ours #" in html
     stats = data["search"]["ours"]

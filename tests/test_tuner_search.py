@@ -157,6 +157,24 @@ def test_initial_population_holds_the_uniform_individuals(space):
     assert len(set(ev.calls)) == len(ev.calls) == 12
 
 
+def test_seeds_join_the_first_generation_after_the_uniform_ones(space):
+    # what the Dorn search ends with is where ours starts: seeds follow the uniform
+    # individuals, at most half the population, spread evenly along the list given
+    dorn, _, _ = run(space, families=("exact", "dorn"), rhos=("zero",), name="dorn")
+    seeds = [parse_genome(r.genome) for r in dorn.frontier_records()]
+    assert len(seeds) > 1
+    ev = FakeEvaluator()
+    s = Search(space, SearchConfig(population=12, generations=2, seed=3), ev, Archive(),
+               seeds=seeds)
+    s.run()
+    first = [parse_genome(k) for k in ev.calls[:12]]
+    picked = Search._spread(list(dict.fromkeys(seeds)), 6)
+    new = [g for g in picked if g not in first[:8]]
+    assert first[8:8 + len(new)] == new[:4]
+    assert len(picked) == min(6, len(set(seeds))) and picked[0] == seeds[0]
+    assert Search._spread(list(range(10)), 4) == [0, 3, 6, 9]
+
+
 def test_the_archive_frontier_never_gets_worse(space):
     seen = []
 

@@ -72,7 +72,7 @@ class Search:
     def __init__(self, space: GeneSpace, config: SearchConfig, evaluator: Evaluator,
                  archive: Archive, deadline: float | None = None,
                  progress: Callable[[Progress], None] | None = None,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, seeds: Sequence[Genome] = ()):
         config.check()
         self.space, self.config, self.evaluator, self.archive = space, config, evaluator, archive
         self.deadline, self.progress, self.clock = deadline, progress, clock
@@ -82,6 +82,7 @@ class Search:
         self.generation = 0
         self.uniforms = self._uniforms()
         self.pool = self._pool()
+        self.seeds = self._spread(list(dict.fromkeys(seeds)), config.population // 2)
 
     # ---- the initial population ---------------------------------------------------------------
     def _uniforms(self) -> list[Genome]:
@@ -92,6 +93,15 @@ class Search:
                 if g not in out:
                     out.append(g)
         return out
+
+    @staticmethod
+    def _spread(items: list, k: int) -> list:
+        """At most k items, evenly spaced along the list (its ends included)."""
+        if len(items) <= k:
+            return items
+        if k <= 1:
+            return items[:k]
+        return [items[round(i * (len(items) - 1) / (k - 1))] for i in range(k)]
 
     def _pool(self) -> list[Genome]:
         """Initial guesses weighted so each family is equally likely: x5, or x1 per mc count."""
@@ -186,6 +196,10 @@ class Search:
         try:
             population = list(self.uniforms[:c.population])
             taken = {genome_key(g) for g in population}
+            for g in self.seeds:  # e.g. the Dorn search's frontier: start where it ended
+                if len(population) < c.population and genome_key(g) not in taken:
+                    population.append(g)
+                    taken.add(genome_key(g))
             while len(population) < c.population:
                 population.append(self._unseen(lambda: self.crossover(
                     self.rng.choice(self.pool), self.rng.choice(self.pool)), taken))

@@ -1,8 +1,8 @@
 """`shd tune`: tune one shader in one scene, with its baselines, into a result directory.
 
 Steps: build the scene program and its tuning set (points, ground truth, sampled-rho
-constants); run our search and the Dorn-only search (rules exact and dorn) on the executor
-within the wall-clock budget; re-measure both tuning frontiers, the plain shader and
+constants); run the Dorn-only search (rules exact and dorn), then ours starting from its
+frontier, on the executor within the wall-clock budget; re-measure both tuning frontiers, the plain shader and
 supersampling with 2..32 samples on full frames at the held-out times; recompute the
 frontiers on those values; write frontier.json, the schedules, images, the plot, the
 rule-usage statistics and report.html.
@@ -168,12 +168,14 @@ def _search(config: TuneConfig, out: Path, dag, key: str, state: dict, ex, ui: U
     archive = Archive(out / "archive.jsonl")
     for w in archive.warnings:
         ui.note("warning: " + w)
+    # The Dorn-only search runs first; ours then starts from its frontier (our rules include
+    # Dorn's), so what the baseline found is where our search begins, not what it must rediscover.
     searches = [SearchConfig("ours", population=config.population,
                              generations=config.generations, seed=config.seed)]
     if config.dorn:
-        searches.append(SearchConfig("dorn", families=("exact", "dorn"), rhos=("zero",),
-                                     population=config.population,
-                                     generations=config.generations, seed=config.seed))
+        searches.insert(0, SearchConfig("dorn", families=("exact", "dorn"), rhos=("zero",),
+                                        population=config.population,
+                                        generations=config.generations, seed=config.seed))
     start = time.monotonic()
     budget = config.minutes * 60.0 if config.minutes is not None else None
     outcomes = {}
@@ -183,14 +185,16 @@ def _search(config: TuneConfig, out: Path, dag, key: str, state: dict, ex, ui: U
             evaluator.known.setdefault(r.fitness.c_hash, r.fitness)
     ui.note(f"searching on {executor_workers(ex)} worker(s)"
             + (f", {config.minutes:g} min budget" if budget else ""))
-    for i, sc in enumerate(searches):
+    for sc in searches:
         deadline = None
         if budget is not None:
-            share = 1.0 - config.dorn_share if (config.dorn and i == 0) else 1.0
+            share = config.dorn_share if sc.name == "dorn" else 1.0
             deadline = start + budget * share
+        seeds = [parse_genome(r.genome) for r in archive.frontier("dorn")] \
+            if sc.name == "ours" and config.dorn else []
         t0 = time.monotonic()
         outcomes[sc.name] = Search(problem.space, sc, evaluator, archive, deadline,
-                                   ui.progress).run()
+                                   ui.progress, seeds=seeds).run()
         ui.close()
         oc = outcomes[sc.name]
         ui.note(f"{sc.name}: {oc.generations_done} generation(s), {oc.evaluated} variants "
