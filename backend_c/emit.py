@@ -97,10 +97,13 @@ class _Emitter:
         return out
 
     def branch_paths(self, moving: set[NodeId]) -> dict[NodeId, tuple]:
-        """For each per-point node, the nest of select branches it is only needed in: a
-        tuple of (select id, 1 or 2) from the outermost branch in, () if needed outside.
-        A node used by the then-side of a select (and only there, directly or through
-        other such nodes) is computed inside that branch, so the other side costs nothing."""
+        """For each per-point node, the nest of branches it is only needed in: a tuple of
+        (condition id, 1 or 2) from the outermost branch in, () if needed outside.
+
+        A branch is keyed by its select's *condition*, not by the select: the selects that
+        test the same condition share their branches. A rule that returns a mean and a
+        variance as two selects on the same regime test (every piecewise rule does) then
+        computes what the two sides share once, inside the branch, instead of outside both."""
         dag = self.dag
         uses: dict[NodeId, list[tuple[NodeId, int]]] = {}
         for nid, node in dag.nodes.items():
@@ -112,7 +115,7 @@ class _Emitter:
         for nid in reversed(list(dag.nodes)):
             if nid not in moving:
                 continue
-            if nid in outputs or dag.nodes[nid].op in ("mc_mean", "mc_var", "input"):
+            if nid in outputs or dag.nodes[nid].op in ("mc", "mc_mean", "mc_var", "input"):
                 paths[nid] = ()
                 continue
             common = None
@@ -120,7 +123,7 @@ class _Emitter:
                 unode = dag.nodes[user]
                 here = paths[user]
                 if unode.op == "select" and k in (1, 2) and unode.args[1] != unode.args[2]:
-                    here = here + ((user, k),)
+                    here = here + ((unode.args[0], k),)
                 if common is None:
                     common = here
                 else:
@@ -133,32 +136,43 @@ class _Emitter:
             paths[nid] = common or ()
         return paths
 
-    def emit_level(self, path: tuple, members: dict[tuple, list], out: list[str],
+    def emit_level(self, path: tuple, limit: int, members: dict[tuple, list], out: list[str],
                    indent: str) -> None:
+        """Emit the nodes of one branch nest that come before `limit` (a topological index)
+        and are not emitted yet. A branch shared by several selects is emitted piecemeal:
+        each select's if-block computes the branch's nodes that precede it, so everything a
+        node needs is computed before it, in this block or in an earlier block of the same
+        branch (which ran, since it tests the same conditions)."""
         dag = self.dag
-        for nid in members.get(path, ()):
+        todo = members.get(path, ())
+        k = self._cursor.get(path, 0)
+        while k < len(todo) and self.index[todo[k]] < limit:
+            nid = todo[k]
+            k += 1
+            self._cursor[path] = k
             node = dag.nodes[nid]
-            then_p, else_p = path + ((nid, 1),), path + ((nid, 2),)
-            lazy = node.op == "select" and (self._cost.get(then_p, 0) +
-                                            self._cost.get(else_p, 0)) >= LAZY_MIN_COST
-            if node.op == "select" and not lazy:
-                # too little work to be worth a branch: compute both sides, as a ternary
-                self.emit_level(then_p, members, out, indent)
-                self.emit_level(else_p, members, out, indent)
             lines = self.line_directive(nid, dag.spans, self._body_section)
-            if lazy:
-                c, a, b = (self.name(x) for x in node.args)
-                v = self.name(nid)
-                lines.append(f"double {v};")
-                lines.append(f"if ({c} != 0.0) {{")
-                out += [indent + ln for ln in lines]
-                self.emit_level(then_p, members, out, indent + "  ")
-                out += [f"{indent}  {v} = {a};", f"{indent}}} else {{"]
-                self.emit_level(else_p, members, out, indent + "  ")
-                out += [f"{indent}  {v} = {b};", f"{indent}}}"]
-                self.last_line[id(self._body_section)] = None
+            if node.op != "select" or node.args[1] == node.args[2]:
+                out += [indent + ln for ln in lines + self.statement(nid, node)]
                 continue
-            out += [indent + ln for ln in lines + self.statement(nid, node)]
+            c, a, b = (self.name(x) for x in node.args)
+            then_p, else_p = path + ((node.args[0], 1),), path + ((node.args[0], 2),)
+            v = self.name(nid)
+            here = self.index[nid]
+            lazy = (self._cost.get(then_p, 0) + self._cost.get(else_p, 0)) >= LAZY_MIN_COST
+            if not lazy:
+                # too little work to be worth a branch: compute both sides, as a ternary
+                self.emit_level(then_p, here, members, out, indent)
+                self.emit_level(else_p, here, members, out, indent)
+                out += [indent + ln for ln in lines + self.statement(nid, node)]
+                continue
+            decl = "" if nid in self._declared else "double "
+            out += [indent + ln for ln in lines] + [f"{indent}{decl}{v};", f"{indent}if ({c} != 0.0) {{"]
+            self.emit_level(then_p, here, members, out, indent + "  ")
+            out += [f"{indent}  {v} = {a};", f"{indent}}} else {{"]
+            self.emit_level(else_p, here, members, out, indent + "  ")
+            out += [f"{indent}  {v} = {b};", f"{indent}}}"]
+            self.last_line[id(self._body_section)] = None
 
     def emit(self) -> str:
         dag = self.dag
@@ -166,6 +180,11 @@ class _Emitter:
         hoisted, body = [], []
         self._body_section = body
         paths = self.branch_paths(moving) if self.lazy else {nid: () for nid in moving}
+        # nodes inside branches are declared at the top of the loop body: a branch shared by
+        # several selects is split over their if-blocks, and a later block reads what an
+        # earlier one computed
+        self._declared = {nid for nid in moving if paths[nid]}
+        self._cursor: dict[tuple, int] = {}
         members: dict[tuple, list] = {}
         self._cost: dict[tuple, int] = {}  # work inside each branch, nested branches included
         for nid, node in dag.nodes.items():
@@ -179,7 +198,11 @@ class _Emitter:
                 continue
             hoisted += self.line_directive(nid, dag.spans, hoisted)
             hoisted += self.statement(nid, node)
-        self.emit_level((), members, body, "")
+        self.emit_level((), len(self.index), members, body, "")
+        declared = sorted(self._declared, key=self.index.__getitem__)
+        for k in range(0, len(declared), 16):
+            body.insert(k // 16, "double " + ", ".join(self.name(x) for x in declared[k:k + 16])
+                        + ";")
         out_lines = [f"    out[(int64_t){k} * n + i] = {self.name(o)};"
                      for k, o in enumerate(dag.outputs)]
         lines = [
@@ -230,6 +253,8 @@ class _Emitter:
             which = "mean" if node.op == "mc_mean" else "var"
             return [f"const double {v} = {g}_{which}{node.attrs[0]};"]
         args = [self.name(a) for a in node.args]
+        if nid in self._declared:
+            return [f"{v} = {self.expr(node, args)};"]
         return [f"const double {v} = {self.expr(node, args)};"]
 
     def mc_block(self, nid: NodeId, node: Node) -> list[str]:

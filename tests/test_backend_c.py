@@ -332,3 +332,36 @@ def test_select_branches_are_computed_lazily_and_agree_with_the_interpreter():
     eager = Program(build(source_eager), layout).run(np.stack([pts["x"], pts["y"]]))
     np.testing.assert_array_equal(lazy, eager)  # the same operations, just fewer of them
     assert_agree(lazy, evaluate(dag, pts), "lazy selects")
+
+
+SHARED_SRC = """
+float main(float x, float y) {
+  bool far = abs(x) > 1.0;
+  float w = exp(sin(x * y)) * log(y * y + 2.0);    // work that only the far side needs ...
+  float m = far ? w * 2.0 : x;                     // ... shared by two selects on one test
+  float v = far ? w * w + cos(w) : y;
+  float n = far ? 0.5 : sqrt(abs(y) + 1.0);        // the other side can be lazy too
+  return m + v * n;
+}
+"""
+
+
+@pytest.mark.gcc
+def test_selects_on_one_condition_share_their_branches():
+    # what two selects on the same test share (w) is computed inside that test's branch,
+    # not before both; the result is bit-identical to computing everything
+    dag = compile_source(SHARED_SRC)
+    source, _ = emit(dag)
+    body = source[source.index("for (int64_t i"):]
+    first_if = body.index("if (")
+    assert "exp(" not in body[:first_if] and "log(" not in body[:first_if]
+    assert body.count("exp(") == 1  # w is computed once, in the first far-side block
+    rng = np.random.default_rng(5)
+    pts = {"x": rng.uniform(-3, 3, 3000), "y": rng.uniform(-2, 2, 3000)}
+    lazy = compile_dag(dag).run(np.stack([pts["x"], pts["y"]]))
+    source_eager, layout = emit(dag, lazy=False)
+    from shd_backend_c.load import Program
+
+    eager = Program(build(source_eager), layout).run(np.stack([pts["x"], pts["y"]]))
+    np.testing.assert_array_equal(lazy, eager)
+    assert_agree(lazy, evaluate(dag, pts), "shared branches")

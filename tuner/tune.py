@@ -288,7 +288,7 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
             "scene": {"geometry": config.geometry, "parallax": config.parallax},
             "frame": {"width": s.width, "height": s.height, "times": list(s.times),
                       "time_frame": s.time_frame, "paths": list(s.paths),
-                      "truth_samples": s.truth_samples},
+                      "truth_samples": s.truth_samples, "repeats": s.repeats},
             "tuning_set": {"points": config.tuning.points,
                            "truth_samples": config.tuning.truth_samples,
                            "approximable_nodes": len(problem.space)},

@@ -16,6 +16,7 @@ from .registry import rule
 from .stat import NodeCtx, Stat
 
 TWO_PI = 2.0 * math.pi
+FRACT_TINY = 0.125  # two breakpoints below this sigma, five pieces up to FRACT_SWITCH
 FRACT_SWITCH = 0.25  # pieces below this sigma, Fourier above
 # With m = mu - floor(mu) in [0, 1) and sigma < 1/4, pieces n = -2..2 reach at least 2 = 8 sd
 # beyond m on both sides (the dropped tail is below 1e-15); above 1/4, harmonic k is damped
@@ -25,9 +26,29 @@ HARMONICS = range(1, 5)
 BIG = 2.0 ** 52  # every double this large is an integer
 
 
+def _fract_near(m: F, sigma: F) -> tuple[F, F, F]:
+    """fract's moments from the two breakpoints around m in [0, 1) alone, for sigma < 1/8.
+
+    With t standard normal and X = m + sigma t, the breakpoints -1 and 2 are at least 1 =
+    8 sd away (the mass beyond is below 1e-15), so fract(X) = X + J with J = [X < 0] -
+    [X >= 1]. For A = -m/sigma and B = (1 - m)/sigma, p0 = Phi(A), p1 = Phi(-B):
+    E = m + p0 - p1; Var = Var X + Var J + 2 Cov(X, J) = sigma^2 + p0 + p1 - (p0 - p1)^2
+    - 2 sigma (phi(A) + phi(B)) (E[t; t < A] = -phi(A), E[t; t >= B] = phi(B)). Every
+    term is computed to full relative precision (Phi by erfc), nothing is E2 - E^2, and it
+    takes 2 erfc and 2 exp where the five pieces take 12 of each. D = (phi(A) + phi(B))/sigma."""
+    inv = 1.0 / fmax(sigma, 1e-300)
+    a, b = -m * inv, (1.0 - m) * inv
+    p0, p1 = Phi(a), Phi(-b)
+    da, db = phi(a), phi(b)
+    jump = p0 - p1
+    var = sigma * sigma + (p0 + p1) - jump * jump - 2.0 * sigma * (da + db)
+    return m + jump, fmax(var, 0.0), (da + db) * inv
+
+
 def fract_moments(mu: F, sigma: F) -> tuple[F, F, F]:
     """E and Var of fract(X), and D = sum_n p_X(n) (for floor), X ~ N(mu, sigma^2)."""
     m = mu - mu.ap("floor")  # exact reduction, so sin(2 pi k m) keeps its digits
+    e_near, var_near, d_near = _fract_near(m, sigma)
     v = sigma * sigma
     inv = 1.0 / sigma
     d_p = 0.0
@@ -45,16 +66,17 @@ def fract_moments(mu: F, sigma: F) -> tuple[F, F, F]:
         e2_f = e2_f + damp * (c_k * (1.0 / (math.pi * k) ** 2) - s_k * (1.0 / (math.pi * k)))
         d_f = d_f + 2.0 * c_k * damp
     var_f = fmax(e2_f - e_f * e_f, 0.0)
-    small = sigma < FRACT_SWITCH
+    tiny, small = sigma < FRACT_TINY, sigma < FRACT_SWITCH
     huge = mu.ap("abs") >= BIG
-    mean = where(huge, 0.0, where(small, e_pieces, e_f))
-    var = where(huge, 0.0, where(small, var_pieces, var_f))
-    return mean, var, where(small, d_pieces, d_f)
+    mean = where(huge, 0.0, where(tiny, e_near, where(small, e_pieces, e_f)))
+    var = where(huge, 0.0, where(tiny, var_near, where(small, var_pieces, var_f)))
+    return mean, var, where(tiny, d_near, where(small, d_pieces, d_f))
 
 
 @rule("gaussian", "fract")
 def fract_rule(ctx: NodeCtx) -> Stat:
-    """Exact: 5 pieces of the §1.6 recipe for sigma < 0.25, 4 Fourier harmonics above."""
+    """Exact: the two nearest breakpoints for sigma < 1/8, 5 pieces of the §1.6 recipe up to
+    1/4, 4 Fourier harmonics above."""
     s = ctx.args[0]
     mean, var, _ = fract_moments(s.mean, s.sigma)
     return Stat(mean, var)

@@ -175,13 +175,16 @@ def mod_ref(c):
 
 
 INT_MUS = near(0.0, 1.0, -2.0) + (0.5, 0.3, 3.0 - 1e-6, 1e6 + 0.25, -98765.4, 1e6)
+# fract switches regimes at sigma = 1/8 (two breakpoints -> five pieces) and 1/4 (-> Fourier):
+# both sides of each switch are in the default run
+FRACT_SIGMAS = SIGMAS + (0.05, 0.1249, 0.1251, 0.2499, 0.2501)
 add(Case("fract", "fract(x)", ("gaussian",), fract_ref, fract_np, INT_MUS,
-         breaks=(0.0,), bounds=(0.0, 1.0)))
+         breaks=(0.0,), bounds=(0.0, 1.0), sigmas=FRACT_SIGMAS))
 # SMOOTHING §1.8's Stein form Var = v (2D - 1) + Var_fract adds two terms of size v, so its
 # absolute error is a few eps * v (e.g. a true Var of 1.5e-23 at mu = 0.5, sigma = 0.05)
 STEIN = dict(extra=lambda mu, s: (0.0, 1e-14 * s * s))
 add(Case("floor", "floor(x)", ("gaussian",), lambda mu, s: floor_moments(mu, s), np.floor,
-         INT_MUS, breaks=(0.0,), **STEIN))
+         INT_MUS, breaks=(0.0,), sigmas=FRACT_SIGMAS, **STEIN))
 add(Case("ceil", "ceil(x)", ("gaussian",), lambda mu, s: floor_moments(mu, s, ceil=True),
          np.ceil, INT_MUS, breaks=(0.0,), **STEIN))
 for c in (2.5, -0.7, 20.0):
