@@ -23,9 +23,9 @@ geometry, is one file `<scene>`) and the occurrence counts earlier nodes with th
 location and op (lanes of a vector expression, inlined calls, unrolled loops). A target node
 whose key exists in the source takes that source gene, re-canonicalised for the target node
 (GeneSpace.canonical). Every other target node (the target geometry's own nodes, and nodes
-that are constant on the source geometry) takes the source genome's most common non-exact
-family (an exact node would propagate no variance and so switch the smoothing off
-downstream), with rho zero and, for mc, the genome's most common sample count. The coverage
+that are constant on the source geometry) takes the gene the source genome used most on its
+own unmatched nodes — what the source schedule did with its own geometry — or, when every
+source node matched, its most common gene overall. The coverage
 is matched genes / target genes; nodes without a source span never match.
 """
 from __future__ import annotations
@@ -87,17 +87,16 @@ def location_keys(dag: Dag, space: GeneSpace) -> list[tuple | None]:
     return keys
 
 
-def default_gene(genome: Genome) -> Gene:
-    """What unmatched nodes take: the genome's most common non-exact family (ties: the earlier
-    in FAMILIES), rho zero, and for mc its most common sample count (ties: the smaller)."""
-    fams = Counter(g.family for g in genome if g.family != "exact")
-    if not fams:
+def default_gene(genome: Genome, own: list[int] | None = None) -> Gene:
+    """What unmatched target nodes take: the gene the source genome used most on its own
+    nodes that have no counterpart in the target (`own`: the source geometry's nodes, what
+    the source did with its geometry), or on all its nodes when there are none; ties go to
+    the earlier family in FAMILIES, then the first seen."""
+    pool = [genome[i] for i in own] if own else list(genome)
+    if not pool:
         return Gene("exact")
-    family = max(fams, key=lambda f: (fams[f], -FAMILIES.index(f)))
-    if family != "mc":
-        return Gene(family)
-    counts = Counter(g.n for g in genome if g.family == "mc")
-    return Gene("mc", "zero", max(counts, key=lambda n: (counts[n], -n)))
+    counts = Counter(pool)
+    return max(counts, key=lambda g: (counts[g], -FAMILIES.index(g.family)))  # ties: first
 
 
 @dataclass(frozen=True)
@@ -136,7 +135,8 @@ class GeneMap:
         if len(genome) != self.source_len:
             raise ValueError(f"genome has {len(genome)} genes, the source program "
                              f"{self.source_len}")
-        fill = default_gene(genome)
+        used = set(i for i in self.source_index if i is not None)
+        fill = default_gene(genome, [i for i in range(len(genome)) if i not in used])
         return tuple(self.target.canonical(j, fill if i is None else genome[i])
                      for j, i in enumerate(self.source_index)), fill
 

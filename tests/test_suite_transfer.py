@@ -35,7 +35,9 @@ def test_mapping_carries_the_shaders_genes_and_fills_the_rest():
                    for i in range(len(sspace)))
     genome = tuple(sspace.canonical(i, g) for i, g in enumerate(genome))
     mapped, fill = gm.apply(genome)
-    assert fill == Gene("gaussian") and len(mapped) == len(dspace)
+    used = {i for i in gm.source_index if i is not None}
+    own = [genome[i] for i in range(len(genome)) if i not in used]  # the plane's own nodes
+    assert own and fill == max(set(own), key=own.count) and len(mapped) == len(dspace)
     src_keys = st.location_keys(sdag, sspace)
     dst_keys = st.location_keys(ddag, dspace)
     shader = 0
@@ -64,11 +66,14 @@ def test_mapping_carries_the_shaders_genes_and_fills_the_rest():
 
 
 def test_default_gene():
+    # unmatched target nodes take what the source did most on its own unmatched nodes
     assert st.default_gene((Gene("exact"),) * 3) == Gene("exact")
     g = (Gene("exact"), Gene("exact"), Gene("dorn"), Gene("mc", "zero", 4), Gene("mc", "zero", 16),
-         Gene("mc", "affine", 16), Gene("gaussian", "sampled"))
-    assert st.default_gene(g) == Gene("mc", "zero", 16)  # exact never wins; rho is zero
-    assert st.default_gene((Gene("dorn"), Gene("gaussian"))).family == FAMILIES[1]  # tie: order
+         Gene("mc", "zero", 16), Gene("gaussian", "sampled"))
+    assert st.default_gene(g) == Gene("exact")  # all genes: exact twice, mc:16 twice, exact first
+    assert st.default_gene(g, [2, 3, 4, 5]) == Gene("mc", "zero", 16)
+    assert st.default_gene(g, [2, 6]) == Gene("dorn")  # a tie: the earlier family
+    assert st.default_gene((Gene("dorn"), Gene("gaussian"))).family == FAMILIES[1]
 
 
 def test_evenly_spaced_members():
