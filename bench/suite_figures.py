@@ -6,7 +6,7 @@ Each OUT holds one result directory per combination (what bench/suite.py wrote);
 are merged (a combination found in more than one comes from the last OUT that has it). Under
 the -o directory this writes:
 
-- `strips/<slug>.png`, one per combination, like the paper's Figures 1 and 5: the top row shows
+- `strips/<slug>.jpg` (JPEG: a PNG of these noisy images is ~0.8 MB), one per combination, like the paper's Figures 1 and 5: the top row shows
   the t = 0.4 frame of plain (no anti-aliasing), the ground truth, Ours*, Dorn* and SS* (the
   headline picks of bench/suite_metrics.py), each titled with its frame time, its ratio to
   plain and its RMSE at t = 0.4; the bottom row shows per-pixel error heat maps
@@ -50,6 +50,7 @@ import suite_common  # noqa: E402
 import suite_metrics  # noqa: E402
 from suite_common import Combo  # noqa: E402
 
+JPEG_QUALITY = 80
 DPI = 100
 STRIP_WIDTH_IN = 15.0          # 1500 px at DPI
 HEAT_CMAP = "inferno"
@@ -194,11 +195,13 @@ def fmt_error(e: float | None) -> str:
 # files
 
 def save_figure(fig: Figure, path: Path) -> None:
-    """Save as PNG under a temporary name, then move it over `path`."""
+    """Save (PNG, or JPEG for a .jpg path) under a temporary name, then move it over `path`."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        fig.savefig(tmp, format="png", dpi=DPI)
+        fmt = path.suffix.lstrip(".").lower()
+        extra = {"pil_kwargs": {"quality": JPEG_QUALITY}} if fmt == "jpg" else {}
+        fig.savefig(tmp, format=fmt, dpi=DPI, **extra)
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
@@ -601,7 +604,7 @@ def speedups_figure(results: list[Result]) -> Figure:
 # driver
 
 def write_strip(res: Result, dest: Path) -> None:
-    save_figure(strip_figure(res), dest / "strips" / f"{res.combo.slug}.png")
+    save_figure(strip_figure(res), dest / "strips" / f"{res.combo.slug}.jpg")
 
 
 def write_plot(res: Result, dest: Path) -> None:

@@ -289,7 +289,7 @@ def figures_section(rows: list[tuple[Combo, dict]], dest: Path) -> list[str]:
                        ("speedups.png", "speed-up over supersampling at SS4/8/16's errors")):
         if (dest / name).is_file():
             out += [f"![{what}]({name})", ""]
-    strips = [(c, f"strips/{c.slug}.png") for c, _ in rows if (dest / "strips" / f"{c.slug}.png")
+    strips = [(c, f"strips/{c.slug}.jpg") for c, _ in rows if (dest / "strips" / f"{c.slug}.jpg")
               .is_file()]
     if strips:
         out += ["Image strips (no AA / ground truth / Ours\\* / Dorn\\* / SS\\*, with error heat "

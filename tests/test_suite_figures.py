@@ -40,7 +40,8 @@ def decode(path: Path) -> np.ndarray:
 def grey_share(img: np.ndarray) -> float:
     """The share of pixels painted the "not available" grey."""
     grey = float(suite_figures.NA_GREY)
-    return float(np.all(np.abs(img[:, :, :3] - grey) < 1.5 / 255, axis=2).mean())
+    rgb = img[:, :, :3] / 255.0 if img.dtype == np.uint8 else img[:, :, :3]  # JPEG: bytes
+    return float(np.all(np.abs(rgb - grey) < 4 / 255, axis=2).mean())
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +69,7 @@ class _Capture:
         sys.stdout = self._old
 
 
-EXPECTED = [f"strips/{BRICKS}.png", f"strips/{CHECKER}.png", "overview.png", "speedups.png",
+EXPECTED = [f"strips/{BRICKS}.jpg", f"strips/{CHECKER}.jpg", "overview.png", "speedups.png",
             f"plots/{BRICKS}.png", f"plots/{CHECKER}.png"]
 
 
@@ -88,11 +89,11 @@ def test_every_figure_is_written_and_reported(suite):
 def test_strips_decode_at_about_1500_px(suite):
     _, dest, _ = suite
     for slug in (BRICKS, CHECKER):
-        img = decode(dest / "strips" / f"{slug}.png")
+        img = decode(dest / "strips" / f"{slug}.jpg")
         h, w = img.shape[:2]
         assert 1400 <= w <= 1600 and 350 <= h <= 800, (slug, img.shape)
         assert grey_share(img) < 0.02          # every panel is there: no grey cells
-        assert (dest / "strips" / f"{slug}.png").stat().st_size < 2_000_000
+        assert (dest / "strips" / f"{slug}.jpg").stat().st_size < 400_000
 
 
 def test_overview_and_speedups_decode(suite):
@@ -114,7 +115,7 @@ def test_missing_dorn_image_still_gives_a_strip(tmp_path):
     d = copy_result(BRICKS, out)
     data = json.loads((d / "frontier.json").read_text())
     (d / suite_metrics.dorn_star(data)["image"]).unlink()
-    strip = dest / "strips" / f"{BRICKS}.png"
+    strip = dest / "strips" / f"{BRICKS}.jpg"
     strip.parent.mkdir(parents=True)
     strip.write_bytes(b"an old, broken figure")        # replaced, not appended to
     assert suite_figures.main([str(out), "-o", str(dest)]) == 0
