@@ -25,7 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import paper_numbers as paper  # noqa: E402
 import suite_metrics as m  # noqa: E402
-from suite_common import Combo, finished  # noqa: E402
+from suite_common import Combo, finished, named_set  # noqa: E402
 
 FAMILIES = ("dorn", "gaussian", "mc", "exact")
 
@@ -79,7 +79,7 @@ def headline_section(rows: list[tuple[Combo, dict]]) -> tuple[list[str], dict]:
     for label, keep in (("plane", lambda c: c.geometry == "plane"),
                         ("curved", lambda c: c.geometry != "plane"), ("all", lambda c: True)):
         sel = [(c, table[c.name]) for c, _ in rows if keep(c)]
-        if not sel:
+        if not sel or (label == "all" and "curved" not in stats):  # all = plane: said once
             continue
         st = {f"SS{n}": m.spread([_val(h["speedup"][n]) for _, h in sel], "min")
               for n in m.SPEEDUP_AT}
@@ -380,7 +380,8 @@ def main(argv=None) -> int:
         print("bench/suite_summary.py: error: no finished combination (frontier.json) in "
               + ", ".join(map(str, outs)), file=sys.stderr)
         return 2
-    order = sorted(found, key=lambda c: (c.geometry != "plane", c.geometry, c.shader, c.parallax))
+    suite_order = {c: i for i, c in enumerate(named_set("all"))}  # plane, sphere, saddle
+    order = sorted(found, key=suite_order.__getitem__)
     walls = _suite_walls(outs)
     rows = []
     for c in order:
