@@ -80,9 +80,14 @@ def dorn_star(data: dict) -> dict | None:
     return min(ok, key=lambda r: r["error"]) if ok else None
 
 
+def frontier_star(data: dict, search: str) -> dict | None:
+    """The frontier row of the headline's pick for `search` (ours_star, dorn_star)."""
+    want = data["headline"].get(f"{search}_star")
+    return next((r for r in data.get(search, []) if r["id"] == want), None)
+
+
 def ours_star(data: dict) -> dict | None:
-    want = data["headline"].get("ours_star")
-    return next((r for r in data["ours"] if r["id"] == want), None)
+    return frontier_star(data, "ours")
 
 
 def ss_star(data: dict) -> dict | None:

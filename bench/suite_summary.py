@@ -276,7 +276,8 @@ def transfer_section(outs: list[Path]) -> list[str]:
         t = json.loads(f.read_text())
         for r in t.get("rows", []):
             nat = r.get("native_ours_star") or {}
-            out.append(f"| {t['source']} → {t['target']} | {_pct(t.get('coverage'))} | "
+            out.append(f"| {t['source']['combo']} → {t['target']['geometry']} | "
+                       f"{_pct(t['coverage']['value'])} | "
                        f"{r['label']} | {_ratio(r)} | {_f(r.get('error'))} | "
                        f"{_f(r.get('native_best_error_at_time'))} | "
                        f"{_f(nat.get('frame_ms'), '{:.1f}')}, {_f(nat.get('error'))} |")

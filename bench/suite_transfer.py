@@ -42,7 +42,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from suite_common import GEOMETRIES, ROOT, Combo, finished  # noqa: E402
-from suite_metrics import best_at_time  # noqa: E402
+from suite_metrics import best_at_time, frontier_star  # noqa: E402
 
 from shd_lang.dag import Dag  # noqa: E402
 from shd_lang.diagnostics import ShdError  # noqa: E402
@@ -184,12 +184,6 @@ def archive_genomes(d: Path) -> dict[tuple[str, int], str]:
     return out
 
 
-def star(data: dict, search: str) -> dict | None:
-    """Ours* or Dorn*: the frontier row of the headline id."""
-    want = data["headline"].get(f"{search}_star")
-    return next((r for r in data.get(search, []) if r["id"] == want), None)
-
-
 def evenly_spaced(rows: list[dict], k: int) -> list[dict]:
     """k rows spread over `rows` from the first to the last (the middle one for k = 1)."""
     if k <= 0 or not rows:
@@ -212,11 +206,11 @@ def picks(data: dict, members: int) -> list[Pick]:
     """A's Ours* and Dorn*, then `members` evenly spaced other members of each frontier."""
     out = []
     for search, name in (("ours", "Ours*"), ("dorn", "Dorn*")):
-        s = star(data, search)
+        s = frontier_star(data, search)
         if s is not None:
             out.append(Pick(f"{name} #{s['id']}", search, s))
     for search in ("ours", "dorn"):
-        s = star(data, search)
+        s = frontier_star(data, search)
         others = [r for r in data.get(search, []) if s is None or r["id"] != s["id"]]
         out += [Pick(f"{search} #{r['id']}", search, r) for r in evenly_spaced(others, members)]
     return out
@@ -360,8 +354,8 @@ def transfer_one(pair: Pair, pick: Pick, bench: Bench) -> dict:
     best = best_at_time(data["ours"], m.frame_ms) if m.frame_ms else None
     row["native_best_error_at_time"] = None if best is None else best["error"]
     row["native_best_id_at_time"] = None if best is None else best["id"]
-    row["native_ours_star"] = brief(star(data, "ours"))
-    row["native_dorn_star"] = brief(star(data, "dorn"))
+    row["native_ours_star"] = brief(frontier_star(data, "ours"))
+    row["native_dorn_star"] = brief(frontier_star(data, "dorn"))
     return row
 
 

@@ -117,6 +117,20 @@ def test_the_summary_is_written_from_result_directories(tmp_path):
                     "## Camera path 2", "## Rule usage", "## The searches", "how it ran",
                     "only 2 of the 21 plane combinations"):
         assert heading in text, heading
+    assert "Not run yet" in text
+    # a transfer result in the shape bench/suite_transfer.py writes it
+    (out / "transfer").mkdir()
+    (out / "transfer" / "bricks-plane-none--to-sphere.json").write_text(json.dumps({
+        "source": {"combo": "bricks_none@plane", "geometry": "plane"},
+        "target": {"combo": "bricks_none@sphere", "geometry": "sphere"},
+        "coverage": {"matched": 30, "genes": 80, "value": 0.375},
+        "rows": [{"label": f"Ours* #{star['id']}", "frame_ms": 250.0, "ratio": 1.5,
+                  "error": 0.031, "native_best_error_at_time": 0.029,
+                  "native_ours_star": {"id": 3, "frame_ms": 240.0, "error": 0.028}}]}))
+    assert suite_summary.main([str(out), "-o", str(dest)]) == 0
+    text = (dest / "README.md").read_text()
+    assert (f"| bricks_none@plane → sphere | 38% | Ours* #{star['id']} | 250.0 (1.50x) | 0.0310 "
+            "| 0.0290 | 240.0, 0.0280 |") in text
     summary = json.loads((dest / "summary.json").read_text())
     assert set(summary["per_combination"]) == {"bricks_none@plane", "checkerboard_none@plane"}
     assert (dest / "runs" / "bricks-plane-none" / "frontier.json").is_file()
