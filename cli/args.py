@@ -6,6 +6,12 @@ import argparse
 from . import commands, render, tune
 
 
+def repl_cmd(args):
+    from .repl import cmd_repl
+
+    return cmd_repl(args)
+
+
 EPILOG = """\
 exit codes: 0 ok, 1 error in the program or its inputs, 2 usage error, 70 internal error.
 Run 'shd COMMAND --help' for the options of one command."""
@@ -96,6 +102,27 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--no-variance", action="store_true",
                    help="compute only the smoothed means (what a renderer needs)")
     c.set_defaults(handler=commands.cmd_emit_c)
+
+    rp = sub.add_parser(
+        "repl", help="try smoothing rules interactively",
+        description="An interactive session: declare random inputs (x ~ 0.3 ± 0.25), define "
+        "functions, type expressions and see their smoothed mean and standard deviation under "
+        "every rule beside a numerical ground truth; show DAGs and C, plot (PNG) and evaluate "
+        "a shader at a pixel. :help inside lists every command. Line editing and history "
+        "(~/.shd_history) need prompt_toolkit (pip install 'shd-smooth[repl]'); without it, "
+        "or when input is piped, plain lines are read. Piped input exits with 1 if an entry "
+        "failed.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  shd repl\n  printf 'x ~ 0.3 ± 0.25\\nfract(x * 3.0)\\n' | shd repl\n"
+        "  shd repl --load examples/rings.shd")
+    rp.add_argument("--load", action="append", default=[], metavar="FILE.shd",
+                    help="load a file's functions first (repeatable)")
+    rp.add_argument("--truth", type=int, metavar="N",
+                    help="Monte-Carlo samples of the ground truth when several input lanes are "
+                    "random (default: 200000; one random lane uses quadrature)")
+    rp.add_argument("--no-history", action="store_true",
+                    help="do not read or write ~/.shd_history")
+    rp.set_defaults(handler=repl_cmd)
 
     ru = sub.add_parser("rules", help="list the smoothing rules of every op",
                         description="Print, for every op, the smoothing rules it has (a "

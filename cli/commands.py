@@ -52,14 +52,20 @@ def _arg_ref(index: dict[str, int], nid: str) -> str:
 
 def cmd_dag(args) -> int:
     dag = compile_file(args.file, args.entry)
+    print("\n".join(dag_lines(dag, f"{signature(dag)} in {args.file}")))
+    return 0
+
+
+def dag_lines(dag: Dag, title: str) -> list[str]:
+    """A DAG listing: one numbered node a line, its op, arguments and source position."""
     index = {nid: i for i, nid in enumerate(dag.nodes)}
     counts = {"input": 0, "const": 0}
     for n in dag.nodes.values():
         if n.op in counts:
             counts[n.op] += 1
-    print(f"# {signature(dag)} in {args.file}")
-    print(f"# {len(dag)} nodes: {counts['input']} inputs, {counts['const']} constants, "
-          f"{len(dag) - counts['input'] - counts['const']} ops")
+    lines = [f"# {title}",
+             f"# {len(dag)} nodes: {counts['input']} inputs, {counts['const']} constants, "
+             f"{len(dag) - counts['input'] - counts['const']} ops"]
     for nid, n in dag.nodes.items():
         if n.op == "const":
             v = n.value
@@ -70,11 +76,11 @@ def cmd_dag(args) -> int:
             text = n.op + " " + ", ".join(_arg_ref(index, a) for a in n.args)
         span = dag.spans.get(nid)
         where = f"{span.line}:{span.col}" if span else ""
-        print(f"%{index[nid]:<5} {'bool ' if n.kind == 'b' else 'float'} {text:<40} "
-              f"{where:<9} {nid}")
+        lines.append(f"%{index[nid]:<5} {'bool ' if n.kind == 'b' else 'float'} {text:<40} "
+                     f"{where:<9} {nid}")
     outs = ", ".join(_arg_ref(index, o) for o in dag.outputs)
-    print(f"output {dag.out_type}({outs})")
-    return 0
+    lines.append(f"output {dag.out_type}({outs})")
+    return lines
 
 
 def format_value(dag: Dag, lanes: np.ndarray, smoothed: bool = False) -> str:

@@ -1,0 +1,166 @@
+"""Smoothed mean and standard deviation of a program under each rule, beside a numerical
+ground truth (the convolution with the inputs' Gaussians) and each rule's error.
+
+The ground truth is a quadrature when one input lane is random (the trapezoid rule on
+±8 sigma with 1,000,001 points: across a jump its error is of the order of the spacing times
+the jump, ~2e-6 on E[fract(x)], against 2.4e-5 with 40,001 points) and a seeded Monte-Carlo
+estimate otherwise (its standard error is printed).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from shd_lang.dag import Dag
+from shd_lang.diagnostics import ShdError
+from shd_lang.interp import evaluate
+from shd_lang.rules.lower import LowerConfig, lower
+from shd_lang.rules.schedule import RuleChoice, Schedule
+
+from .session import fmt
+
+RULES = ("exact", "dorn", "gaussian", "box", "tent", "truncated", "mc")
+QUAD_POINTS = 1_000_001
+QUAD_REACH = 8.0
+CHUNK = 50_000  # samples evaluated at once (memory: one array per DAG node)
+
+
+@dataclass
+class Row:
+    label: str
+    mean: np.ndarray | None  # (lanes, points)
+    std: np.ndarray | None
+    error: str | None = None  # why the rule could not be applied
+
+
+def smoothed(dag: Dag, schedule: Schedule, means: dict, sigmas: dict) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, std) lanes of the smoothed program at the given (possibly arrays of) means."""
+    config = LowerConfig(sample_points={k: np.asarray(v, float).reshape(_lanes(dag, k), -1)
+                                        for k, v in means.items()})
+    sm = lower(dag, schedule, sigmas, config)
+    out = evaluate(sm.dag, means)
+    k = len(sm.means)
+    return out[:k], np.sqrt(np.maximum(out[k:], 0.0))
+
+
+def _lanes(dag: Dag, name: str) -> int:
+    return next(d.type.lanes for d in dag.inputs if d.name == name)
+
+
+def rows(dag: Dag, means: dict, sigmas: dict, current: Schedule | None) -> list[Row]:
+    out = []
+    for rule in RULES:
+        sched = Schedule.uniform(RuleChoice("mc", (("n", "32"),)) if rule == "mc" else rule)
+        out.append(_row(rule if rule != "mc" else "mc:32", dag, sched, means, sigmas))
+    if current is not None:
+        out.append(_row("current", dag, current, means, sigmas))
+    return out
+
+
+def _row(label, dag, sched, means, sigmas) -> Row:
+    try:
+        m, s = smoothed(dag, sched, means, sigmas)
+    except ShdError as exc:
+        return Row(label, None, None, exc.diagnostics[0].message)
+    return Row(label, m, s)
+
+
+@dataclass
+class Truth:
+    mean: np.ndarray  # (lanes, points)
+    std: np.ndarray
+    stderr: np.ndarray | None  # Monte Carlo only
+    how: str
+    nan_share: float
+
+
+def truth(dag: Dag, means: dict, sigmas: dict, samples: int, seed: int = 0,
+          quad_points: int = QUAD_POINTS) -> Truth:
+    """The convolution of `dag` with the inputs' Gaussians, at P points (means may be arrays
+    of P values per lane)."""
+    lanes = [(d.name, i, s) for d in dag.inputs for i, s in enumerate(sigmas.get(d.name, ()))
+             if s > 0]
+    base = {d.name: np.atleast_1d(np.asarray(means[d.name], float)) for d in dag.inputs}
+    base = {k: v.reshape(_lanes(dag, k), -1) for k, v in base.items()}
+    points = max(v.shape[1] for v in base.values()) if base else 1
+    if len(lanes) == 1:
+        z = np.linspace(-QUAD_REACH, QUAD_REACH, quad_points)
+        w = np.exp(-0.5 * z * z)
+        w[0] *= 0.5
+        w[-1] *= 0.5
+        w /= w.sum()
+        how = f"quadrature, {quad_points} points on ±{QUAD_REACH:g} sigma"
+        jitter = {lanes[0][:2]: z * lanes[0][2]}
+        n = len(z)
+    else:
+        rng = np.random.default_rng(seed)
+        n = samples
+        w = np.full(n, 1.0 / n)
+        how = f"Monte Carlo, {n} samples"
+        jitter = {(name, i): s * rng.standard_normal(n) for name, i, s in lanes}
+    lanes_out = None
+    s1 = s2 = None
+    bad = 0
+    for p in range(points):
+        for lo in range(0, n, CHUNK):
+            hi = min(n, lo + CHUNK)
+            inputs = {}
+            for name, v in base.items():
+                col = v[:, min(p, v.shape[1] - 1)]
+                inputs[name] = np.array([col[i] + jitter.get((name, i), np.zeros(n))[lo:hi]
+                                         for i in range(len(col))])
+            f = evaluate(dag, inputs, hi - lo)  # (lanes, chunk)
+            if s1 is None:
+                lanes_out = f.shape[0]
+                s1, s2 = np.zeros((lanes_out, points)), np.zeros((lanes_out, points))
+            bad += int((~np.isfinite(f)).sum())
+            s1[:, p] += f @ w[lo:hi]
+            s2[:, p] += (f * f) @ w[lo:hi]
+    nan_share = bad / (lanes_out * n * points)
+    mean = s1
+    var = np.maximum(s2 - mean * mean, 0.0)
+    stderr = np.sqrt(var / n) if len(lanes) != 1 else None
+    return Truth(mean, np.sqrt(var), stderr, how, nan_share)
+
+
+def _vec(v: np.ndarray) -> str:
+    return fmt(v[0]) if len(v) == 1 else "(" + ", ".join(fmt(x) for x in v) + ")"
+
+
+def _err(v: np.ndarray) -> str:
+    def one(x):
+        return "nan" if not np.isfinite(x) else f"{x:+.2e}"
+    return one(v[0]) if len(v) == 1 else "(" + ", ".join(one(x) for x in v) + ")"
+
+
+def table(rs: list[Row], t: Truth | None, marked: str) -> str:
+    """The side-by-side table at one point (column 0 of every array)."""
+    head = ["rule", "mean", "std", "mean error", "std error"]
+    body = []
+    for r in rs:
+        label = r.label + (" *" if r.label == marked else "")
+        if r.error:
+            body.append([label, f"(not applicable: {r.error})", "", "", ""])
+            continue
+        m, s = r.mean[:, 0], r.std[:, 0]
+        e1 = _err(m - t.mean[:, 0]) if t else ""
+        e2 = _err(s - t.std[:, 0]) if t else ""
+        body.append([label, _vec(m), _vec(s), e1, e2])
+    if t is not None:
+        body.append(["truth", _vec(t.mean[:, 0]), _vec(t.std[:, 0]),
+                     "" if t.stderr is None else f"± {_vec(t.stderr[:, 0])}", ""])
+    widths = [max(len(row[i]) for row in [head] + body if not row[1].startswith("(not"))
+              for i in range(5)]
+    lines = []
+    for row in [head] + body:
+        if row[1].startswith("(not"):
+            lines.append(f"{row[0]:<{widths[0]}}  {row[1]}")
+        else:
+            lines.append("  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip())
+    if t is not None:
+        note = f"truth: {t.how}"
+        if t.nan_share:
+            note += f"; warning: {100 * t.nan_share:.2g}% of the samples are NaN or infinite"
+        lines.append(note)
+    return "\n".join(lines)
