@@ -101,6 +101,18 @@ def test_functions_over_several_lines_redefinition_and_forget():
     assert "undefined function 'f'" in err and rc == 1
 
 
+def test_a_function_still_in_use_is_not_forgotten():
+    out, err, rc = repl("x ~ 0.1 ± 0.3\nfloat f(float a) { return a * 2.0; }\n"
+                        "float g(float a) { return f(a) + 1.0; }\n:forget f\ng(x)\n")
+    assert "'f' is still used (by <input-3>)" in err
+    assert float(row(out, "truth")[1]) == pytest.approx(1.2)
+
+
+def test_nan_in_the_kernel_is_reported():
+    out, _, _ = repl("x ~ 0.1 ± 0.3\nsqrt(x)\n")
+    assert "warning: 48% of the samples are NaN or infinite" in out
+
+
 def test_rule_choices_default_and_per_op():
     text = ("x ~ 0.3 ± 0.25\n:rule\n:rule dorn\nfract(x)\n:rule fract=exact\nfract(x)\n"
             ":rule reset\n:rule gaussian:rho=affine\n")
@@ -132,6 +144,11 @@ def test_rule_choices_default_and_per_op():
     ("x ~ 0.3 ± -1.0", "sigma must be finite and >= 0"),
     ("b ~ true ± 0.5", "cannot be random"),
     ("x = 1.0 ± 0.1", "declares a fixed value"),
+    ("sin ~ 0.3 ± 0.1", "'sin' is a function name"),
+    ("vec2 ~ 0.3", "'vec2' is a type name"),
+    ("return = 1.0", "'return' is a keyword"),
+    ("q ~ vec2(1.0, 2.0) ± vec3(1.0)", "needs 1 or 2 numbers, got a vec3"),
+    ("h ~ 1e400 ± 1.0", "the mean of 'h' is inf"),
 ])
 def test_mistakes_are_reported_and_the_session_goes_on(command, message):
     out, err, rc = repl(f"{command}\ny ~ 0.5 ± 0.1\ny * 2.0\n")

@@ -152,6 +152,13 @@ class Session:
             if any(getattr(i, "name", None) == name for i in m.items):
                 self.defined[f] = replace(m, items=tuple(i for i in m.items
                                                          if getattr(i, "name", None) != name))
+                try:
+                    build_dag(self.modules(), None, self.sources)
+                except CompileError as exc:
+                    self.defined[f] = m
+                    users = sorted({d.span.file for d in exc.diagnostics if d.span})
+                    raise ReplError(f"'{name}' is still used (by {', '.join(users)}); forget "
+                                    "those first") from None
                 return f"forgot {name}"
         raise ReplError(f"no input or typed function named '{name}'")
 
@@ -221,8 +228,7 @@ class Session:
         if any(not math.isfinite(v) for v in mean):
             raise ReplError(f"the mean of '{name}' is {', '.join(map(fmt, mean))}: give a finite "
                             "number")
-        if name in {f.name for f in self.functions()} or name == ENTRY:
-            raise ReplError(f"'{name}' is a function name; choose another input name")
+        _check_name(name, self)
         inp = Input(name, mtype, mean, sigma)
         self.inputs[name] = inp
         return inp
@@ -265,6 +271,20 @@ class Session:
                 choice = _parse_choice(word)
                 self.default = choice
         return self.describe_rules()
+
+
+KEYWORDS = {"if", "else", "for", "return", "const", "import", "true", "false"}
+
+
+def _check_name(name: str, session: Session) -> None:
+    from shd_lang.builtins import BUILTINS
+    from shd_lang.types import BY_NAME
+
+    if name in BY_NAME or name in KEYWORDS:
+        raise ReplError(f"'{name}' is a {'type name' if name in BY_NAME else 'keyword'}; choose "
+                        "another input name")
+    if name in BUILTINS or name in {f.name for f in session.functions()} or name == ENTRY:
+        raise ReplError(f"'{name}' is a function name; choose another input name")
 
 
 def _parse_choice(text: str) -> RuleChoice:
