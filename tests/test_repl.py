@@ -101,6 +101,16 @@ def test_functions_over_several_lines_redefinition_and_forget():
     assert "undefined function 'f'" in err and rc == 1
 
 
+def test_show_chosen_prints_only_the_chosen_rule():
+    out, err, rc = repl("x ~ 0.3 ± 0.25\n:show chosen\n:rule dorn\nfract(x)\n:rule fract=exact\n"
+                        "fract(x)\n:show all\nfract(x)\n:show some\n")
+    tables = out.split("smoothed over")[1:]
+    assert row(tables[0], "dorn") and "gaussian" not in tables[0] and "truth" in tables[0]
+    assert row(tables[1], "current") and "dorn" not in tables[1]
+    assert row(tables[2], "gaussian") and row(tables[2], "current")
+    assert "usage: :show all | :show chosen" in err
+
+
 def test_a_function_still_in_use_is_not_forgotten():
     out, err, rc = repl("x ~ 0.1 ± 0.3\nfloat f(float a) { return a * 2.0; }\n"
                         "float g(float a) { return f(a) + 1.0; }\n:forget f\ng(x)\n")

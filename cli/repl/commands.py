@@ -25,6 +25,8 @@ HELP = [
      "gaussian:rho=affine)"),
     (":rule pow=exact", "per op: every 'pow' node uses 'exact' ('reset' clears, no argument "
      "shows)"),
+    (":show chosen", "show only the chosen rules' row beside the truth (':show all': every "
+     "rule, the default)"),
     (":rules fract", "list the ops and their rules (or one op's)"),
     (":inputs", "list the declared inputs"),
     (":functions", "list the typed and loaded functions"),
@@ -83,7 +85,8 @@ def evaluate_expression(session: Session, text: str, file: str, out) -> None:
         print(f"{dag.out_type} {_vec(value)}  (no random input: nothing to smooth; declare "
               "one with x ~ MEAN ± SIGMA)", file=out)
         return
-    rows = compare.rows(dag, means, sigmas, session.schedule(dag) if session.custom() else None)
+    rows = compare.rows(dag, means, sigmas, session.schedule(dag) if session.custom() else None,
+                        only_current=not session.show_all, chosen=str(session.default))
     truth = compare.truth(dag, means, sigmas, session.truth_samples)
     print(f"{dag.out_type}, smoothed over {_randoms(session, dag)}", file=out)
     print(compare.table(rows, truth, session.marked()), file=out)
@@ -131,6 +134,14 @@ def cmd_help(session, args, out):
 
 def cmd_rule(session, args, out):
     print(session.set_rule(args), file=out)
+
+
+def cmd_show(session, args, out):
+    if args not in (["all"], ["chosen"]):
+        raise ReplError("usage: :show all | :show chosen")
+    session.show_all = args == ["all"]
+    print("tables show " + ("every rule" if session.show_all else "the chosen rules only"),
+          file=out)
 
 
 def cmd_rules(session, args, out):
@@ -237,7 +248,7 @@ def cmd_pixel(session, args, out):
     print(pixel(session, args), file=out)
 
 
-COMMANDS = {"help": cmd_help, "h": cmd_help, "rule": cmd_rule, "rules": cmd_rules,
+COMMANDS = {"help": cmd_help, "h": cmd_help, "rule": cmd_rule, "rules": cmd_rules, "show": cmd_show,
             "inputs": cmd_inputs, "functions": cmd_functions, "forget": cmd_forget,
             "load": cmd_load, "dag": cmd_dag, "smoothed": cmd_smoothed, "c": cmd_c,
             "truth": cmd_truth, "plot": cmd_plot, "pixel": cmd_pixel}

@@ -48,8 +48,16 @@ def _lanes(dag: Dag, name: str) -> int:
     return next(d.type.lanes for d in dag.inputs if d.name == name)
 
 
-def rows(dag: Dag, means: dict, sigmas: dict, current: Schedule | None) -> list[Row]:
+def rows(dag: Dag, means: dict, sigmas: dict, current: Schedule | None,
+         only_current: bool = False, chosen: str = "gaussian") -> list[Row]:
+    """A row per rule (uniform schedules), then `current` (a mixed choice) if given; with
+    only_current, just the chosen rule's row."""
     out = []
+    if only_current:
+        if current is not None:
+            return [_row("current", dag, current, means, sigmas)]
+        rule = RuleChoice.parse(chosen)
+        return [_row(chosen, dag, Schedule.uniform(rule), means, sigmas)]
     for rule in RULES:
         sched = Schedule.uniform(RuleChoice("mc", (("n", "32"),)) if rule == "mc" else rule)
         out.append(_row(rule if rule != "mc" else "mc:32", dag, sched, means, sigmas))

@@ -57,7 +57,8 @@ def pixel(session: Session, args: list[str]) -> str:
                         "give scene= for a shader defining 'shade'")
     means = {d.name: np.array([values[d.name]]) for d in dag.inputs}
     sigmas = {"x": (PIXEL_SIGMA,), "y": (PIXEL_SIGMA,)}
-    rows = compare.rows(dag, means, sigmas, session.schedule(dag) if session.custom() else None)
+    rows = compare.rows(dag, means, sigmas, session.schedule(dag) if session.custom() else None,
+                        only_current=not session.show_all, chosen=str(session.default))
     truth = compare.truth(dag, means, sigmas, session.truth_samples)
     from shd_lang.interp import evaluate
 

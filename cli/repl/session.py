@@ -80,6 +80,7 @@ class Session:
     default: RuleChoice = RuleChoice("gaussian")
     per_op: dict[str, RuleChoice] = field(default_factory=dict)
     truth_samples: int = 200_000
+    show_all: bool = True  # every rule's row, or only the chosen rules' row
     last: Expression | None = None
     count: int = 0
 
