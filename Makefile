@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed-stamp
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[images,test,plot,dask,repl]'
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[images,test,plot,dask,repl,denoise]'
 	touch $(STAMP)
 
 run: $(STAMP)

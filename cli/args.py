@@ -165,6 +165,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--backend", choices=("c", "interp"), default="c",
                    help="c (default) or the slow numpy interpreter")
     r.add_argument("--threads", type=int, default=1, help="threads for the C backend (default: 1)")
+    r.add_argument("--denoise", type=float, metavar="H",
+                   help="denoise the image (non-local means on a 3-level Laplacian pyramid, "
+                   "h = H on the finest level and 10 on the others; for Monte-Carlo variants, "
+                   "e.g. --supersample or mc rules). Needs pip install 'shd-smooth[denoise]'. "
+                   "Its time is included in the time printed")
     r.set_defaults(handler=render.cmd_render)
 
     t = sub.add_parser(
@@ -220,6 +225,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="processes of the local pool (default: all cores)")
     t.add_argument("--variant-timeout", type=float, default=480.0, metavar="S",
                    help="a variant that runs longer than S seconds fails (default: 480)")
+    t.add_argument("--denoise", metavar="H[,H...]",
+                   help="also offer denoised copies of our frontier variants that use Monte "
+                   "Carlo, one per finest-level strength H (non-local means on a 3-level "
+                   "Laplacian pyramid, h = 10 on the coarser levels; the denoiser's time is "
+                   "added to theirs), e.g. 10,20,30,40. Needs pip install 'shd-smooth[denoise]'")
+    t.add_argument("--no-search", action="store_true",
+                   help="re-measure an existing tune in DIR without searching further (e.g. "
+                   "to add --denoise candidates to it)")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(handler=tune.cmd_tune)
 

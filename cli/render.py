@@ -61,6 +61,17 @@ def cmd_render(args) -> int:
         raise UsageError("--samples must be positive")
     if args.threads < 1:
         raise UsageError("--threads must be positive")
+    if args.denoise is not None:
+        from shd_render.denoise import DenoiseUnavailable, _cv2
+
+        if not (np.isfinite(args.denoise) and args.denoise > 0):
+            raise UsageError(f"--denoise needs a strength h > 0, got {args.denoise:g}")
+        if args.ground_truth:
+            raise UsageError("--denoise applies to rendered variants, not to --ground-truth")
+        try:
+            _cv2()
+        except DenoiseUnavailable as exc:
+            raise UsageError(f"--denoise: {exc}") from None
     if args.scene:
         dag = compile_scene(args.file, Scene(args.scene, args.parallax))
     else:
@@ -82,6 +93,12 @@ def cmd_render(args) -> int:
             what = f"supersampled, {args.supersample} samples"
         result = render(program, frame, args.backend, args.threads)
         image, seconds = result.image, result.seconds
+        if args.denoise is not None:
+            from shd_render.denoise import timed_denoise
+
+            image, dn_seconds = timed_denoise(image, args.denoise, repeats=1)
+            what += f", denoised (h = {args.denoise:g}; {dn_seconds * 1e3:.1f} ms of the time)"
+            seconds += dn_seconds
     write_image(out, image)
     nan = int(np.isnan(image).any(axis=2).sum())
     if nan:

@@ -67,6 +67,14 @@ def cmd_tune(args) -> int:
         raise UsageError("--dorn-share must be in [0, 1)")
     if args.variant_timeout <= 0:
         raise UsageError("--variant-timeout must be positive")
+    denoise: tuple[float, ...] = ()
+    if args.denoise:
+        try:
+            denoise = tuple(float(v) for v in args.denoise.split(","))
+        except ValueError:
+            raise UsageError(f"--denoise '{args.denoise}': expected strengths like 5,10,15") from None
+        if not all(v > 0 and v < 1e6 for v in denoise):
+            raise UsageError("--denoise strengths must be > 0")
     threads = args.threads or os.cpu_count() or 1
     config = TuneConfig(
         shader=args.file, geometry=args.scene, parallax=args.parallax,
@@ -76,6 +84,7 @@ def cmd_tune(args) -> int:
         frames=FrameSettings(width, height, truth_samples=args.truth_samples,
                              repeats=args.repeats, threads=threads),
         executor=args.executor, workers=args.workers, variant_timeout=args.variant_timeout,
+        denoise=denoise, search=not args.no_search,
         command=" ".join(["shd", "tune", *map(shlex.quote, sys.argv[2:])]))
     ui = BarUI(enabled=not args.quiet)
     try:

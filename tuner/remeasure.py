@@ -179,6 +179,61 @@ class FrameHarness:
                         {k: float(np.mean(v)) for k, v in transfer.items()}, nan), image
 
 
+    def measure_denoised(self, program: Dag, h: float, base: Measured,
+                         need_image: bool = True) -> tuple[Measured, float | None, np.ndarray | None]:
+        """The variant's frames denoised (render/denoise.py, finest-level strength h): its
+        errors, and its frame times plus the denoiser's single-threaded time on the
+        t = time_frame frame (minimum of `repeats`). Returns (measurement, denoise ms, image);
+        cached like `measure`."""
+        from shd_render.denoise import H_COARSE, LEVELS, denoise, timed_denoise
+
+        source, layout = emit(program, ["x", "y"])
+        key = (cache_key(source) + "|" + self.s.key() +
+               f"|denoise h={h!r} coarse={H_COARSE!r} levels={LEVELS}")
+        if key in self.cache and not need_image:
+            rec = self.cache[key]
+            return Measured.from_json(rec["measured"]), rec.get("denoise_ms"), None
+        lib, reason = build_or_reason(source)
+        if lib is None:
+            return Measured(False, reason), None, None
+        s = self.s
+        grey = layout.outputs < 3
+        errors: dict[str, float] = {}
+        transfer: dict[str, list[float]] = {}
+        nan, main_image, dn_seconds = 0, None, None
+        for path in s.paths:
+            for time in s.times:
+                run = self._run(lib, layout, time, path, 1, s.threads)
+                if not run.ok:
+                    return Measured(False, f"frame t={time:g} path {path}: {run.reason}"), None, None
+                raw = self._image(run.outputs)
+                if path == s.paths[0] and time == s.time_frame:
+                    img, dn_seconds = timed_denoise(raw, h, s.repeats)
+                    main_image = img
+                else:
+                    img = denoise(raw, h)
+                nan += int(np.isnan(raw).any(axis=2).sum())
+                err, _ = frame_error(img, self.truth(time, path), grey)
+                if path == s.paths[0]:
+                    errors[f"{time:g}"] = err
+                else:
+                    transfer.setdefault(f"{time:g}", []).append(err)
+        dn_ms = dn_seconds * 1e3
+        m = Measured(True, None, base.frame_ms + dn_ms if base.frame_ms is not None else None,
+                     base.frame_ms_threads + dn_ms if base.frame_ms_threads is not None else None,
+                     errors, {k: float(np.mean(v)) for k, v in transfer.items()}, nan)
+        if key not in self.cache:
+            rec = {"key": key, "measured": m.to_json(), "denoise_ms": dn_ms}
+            if self.cache_path is not None:
+                with self.cache_path.open("a") as fh:
+                    fh.write(json.dumps(rec, sort_keys=True) + "\n")
+            self.cache[key] = rec
+        else:  # a cached measurement keeps its times; this run only made the image
+            rec = self.cache[key]
+            return Measured.from_json(rec["measured"]), rec.get("denoise_ms"), main_image
+        return m, dn_ms, main_image
+
+
 def frame_error(image: np.ndarray, truth: np.ndarray, grey: bool) -> tuple[float, int]:
     """§9.2 on a frame; a grey shader counts one channel (its NaN count too)."""
     e = rmse(image[..., :1], truth[..., :1]) if grey else rmse(image, truth)

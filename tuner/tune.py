@@ -33,7 +33,7 @@ from .genome import family_counts, parse_genome
 from .machine import machine
 from .pareto import frontier
 from .problem import Problem, TuningSet
-from .remeasure import FrameHarness, FrameSettings
+from .remeasure import FrameHarness, FrameSettings, Measured
 from .search import Progress, Search, SearchConfig
 
 STATE_VERSION = 1
@@ -57,6 +57,10 @@ class TuneConfig:
     workers: int | None = None
     variant_timeout: float = 480.0
     command: str = ""
+    # finest-level strengths h: denoised copies of our Monte-Carlo frontier variants are
+    # offered as extra candidates (render/denoise.py); () for none
+    denoise: tuple[float, ...] = ()
+    search: bool = True  # False: re-measure an existing tune's frontiers without searching
 
     def identity(self, key: str) -> dict:
         """What must match for a directory to be resumed: what the archive's fitnesses and the
@@ -134,6 +138,15 @@ def tune(config: TuneConfig, out: Path, ui: UI = QuietUI()) -> dict:
     dag = compile_scene(config.shader, Scene(config.geometry, config.parallax))
     key = program_key(dag)
     state = _check_dir(out, config.identity(key))
+    if not config.search and not state["sessions"]:
+        raise InputError(f"--no-search re-measures an existing tune, and {out} holds none yet")
+    if config.denoise:
+        from shd_render.denoise import DenoiseUnavailable, _cv2
+
+        try:
+            _cv2()
+        except DenoiseUnavailable as exc:
+            raise InputError(f"shd tune --denoise: {exc}") from None
     with make_executor(config.executor, config.workers) as ex:  # fails fast on a bad address
         out.mkdir(parents=True, exist_ok=True)
         outcomes, problem, archive, searches = _search(config, out, dag, key, state, ex, ui)
@@ -187,7 +200,9 @@ def _search(config: TuneConfig, out: Path, dag, key: str, state: dict, ex, ui: U
             + (f", {config.minutes:g} min budget" if budget else ""))
     for sc in searches:
         deadline = None
-        if budget is not None:
+        if not config.search:
+            deadline = time.monotonic()  # replay nothing new: the archive's frontier stands
+        elif budget is not None:
             share = config.dorn_share if sc.name == "dorn" else 1.0
             deadline = start + budget * share
         seeds = [parse_genome(r.genome) for r in archive.frontier("dorn")] \
@@ -198,7 +213,8 @@ def _search(config: TuneConfig, out: Path, dag, key: str, state: dict, ex, ui: U
         ui.close()
         oc = outcomes[sc.name]
         ui.note(f"{sc.name}: {oc.generations_done} generation(s), {oc.evaluated} variants "
-                f"({oc.new} new)" + ("" if oc.complete else ", stopped by the time budget"))
+                f"({oc.new} new)" + ("" if oc.complete else ", not searched (--no-search)"
+                                     if not config.search else ", stopped by the time budget"))
         session["wall_seconds"][sc.name] = time.monotonic() - t0
         session["new"][sc.name] = oc.new
         _write_json(out / "tune.json", state)
@@ -241,7 +257,10 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
                 h.truth(t, p)
 
         tuning_fronts = {sc.name: archive.frontier(sc.name) for sc in searches}
-        total = 1 + len(SS_COUNTS) + sum(map(len, tuning_fronts.values()))
+        with_mc = [r for r in tuning_fronts.get("ours", [])
+                   if family_counts(parse_genome(r.genome), problem.space)[0].get("mc")]
+        total = (1 + len(SS_COUNTS) + sum(map(len, tuning_fronts.values()))
+                 + len(with_mc) * len(config.denoise))
         count = iter(range(1, total + 1))
 
         def measured(label: str, slug: str, program) -> dict:
@@ -265,6 +284,7 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
             prog = supersampled_program(dag, n, ss_seed)
             ss.append({**measured(f"SS{n}", f"ss{n}", prog), "samples": n})
         fronts = {}
+        programs = {}
         for name, front in tuning_fronts.items():
             rows = []
             for r in front:
@@ -274,12 +294,37 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
                 path = sched_dir / f"{name}-{rid}.json"
                 path.write_text(schedule.dumps() + "\n")
                 prog = lower(dag, schedule, problem.sigmas, problem.lower_config()).dag
+                programs[(name, rid)] = prog
                 fams, rhos = family_counts(genome, problem.space)
                 rows.append({**measured(f"{name} #{rid}", f"{name}-{rid}", prog),
                              "id": rid, "schedule": f"schedules/{name}-{rid}.json",
                              "tuning": {"time_us": r.fitness.time, "error": r.fitness.error},
                              "genes": fams, "rho": rhos})
             fronts[name] = rows
+        denoised = []
+        from shd_render.denoise import H_COARSE as H_COARSE_DN
+
+        for row in [r for r in fronts.get("ours", []) if r["ok"] and r["genes"].get("mc")]:
+            for hv in config.denoise:
+                ui.note(f"  [{next(count)}/{total}] {row['label']} + denoise h={hv:g}")
+                slug = f"ours-{row['id']}-dn{hv:g}"
+                png = images / f"{slug}.png"
+                m, dn_ms, image = h.measure_denoised(programs[("ours", row["id"])], hv,
+                                                     Measured.from_json(row),
+                                                     need_image=not png.exists())
+                if image is not None:
+                    write_image(png, image)
+                if not m.ok:
+                    failures.append({"search": "denoise", "id": row["id"], "reason": m.reason,
+                                     "genome": slug})
+                    continue
+                denoised.append({**row, **m.to_json(), "label": f"{row['label']} + denoise "
+                                 f"h={hv:g}", "id": f"{row['id']}+dn{hv:g}", "base_id": row["id"],
+                                 "denoise": {"h": hv, "h_coarse": H_COARSE_DN, "ms": dn_ms},
+                                 "image": f"images/{slug}.png"})
+        sizes = {k: len(v) for k, v in fronts.items()}
+        if denoised:
+            fronts["ours"] = fronts["ours"] + denoised
     base = plain["frame_ms"]
     for row in [plain, *ss, *fronts.get("ours", []), *fronts.get("dorn", [])]:
         row["ratio"] = row["frame_ms"] / base if row["frame_ms"] and base else None
@@ -296,7 +341,15 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
             "truth_images": {f"{s.time_frame:g}": f"images/truth-t{s.time_frame:g}.png"},
             "plain": plain, "supersampling": ss,
             "ours": final.get("ours", []), "dorn": final.get("dorn", []),
-            "tuning_frontier_sizes": {k: len(v) for k, v in fronts.items()},
+            "tuning_frontier_sizes": sizes,
+            "denoised": [{"id": r["id"], "base_id": r["base_id"], "h": r["denoise"]["h"],
+                          "denoise_ms": r["denoise"]["ms"], "frame_ms": r["frame_ms"],
+                          "error": r["error"], "ratio": r.get("ratio"),
+                          "base_frame_ms": next(b["frame_ms"] for b in fronts["ours"]
+                                                if b["id"] == r["base_id"]),
+                          "base_error": next(b["error"] for b in fronts["ours"]
+                                             if b["id"] == r["base_id"])}
+                         for r in fronts.get("ours", []) if "denoise" in r],
             "failures": failures,
             "headline": headline(final.get("ours", []), final.get("dorn", []), ss)}
 

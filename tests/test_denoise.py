@@ -1,0 +1,144 @@
+"""The optional denoiser (render/denoise.py) and where it is offered: `shd render --denoise`
+and `shd tune --denoise`."""
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from shd_cli import main
+
+cv2 = pytest.importorskip("cv2")
+
+from shd_render import denoise as D  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.parametrize("shape", [(64, 96, 3), (37, 53, 3), (31, 17)])
+def test_the_pyramid_alone_reconstructs_the_image(shape):
+    img = np.random.default_rng(1).random(shape)
+    bands = D.pyramid(img)
+    assert len(bands) == 3 and bands[0].shape == img.shape
+    quarter = tuple(((n + 1) // 2 + 1) // 2 for n in shape[:2])
+    assert bands[1].shape[:2] == tuple((n + 1) // 2 for n in shape[:2])
+    assert bands[-1].shape[:2] == quarter
+    assert np.abs(D.reconstruct(bands) - img).max() < 1e-12
+
+
+def test_the_filter_changes_nothing_on_a_flat_image():
+    img = np.full((40, 60, 3), 0.25)
+    assert np.abs(D.denoise(img, 10.0) - img).max() < 1e-12
+
+
+def _rings_frames(size=(120, 80)):
+    from shd_lang.compile import compile_file
+    from shd_render.frame import Frame, STREAM_SS, render, stream_seed, supersampled_program
+    from shd_render.truth import ground_truth
+
+    dag = compile_file(ROOT / "examples" / "rings.shd")
+    frame = Frame(*size, 0.0, 1)
+    ss = render(supersampled_program(dag, 4, stream_seed(STREAM_SS, frame)), frame, "interp")
+    truth, _, _ = ground_truth(dag, frame, 256, "interp")
+    return np.clip(ss.image, 0, 1), np.clip(truth, 0, 1)
+
+
+def test_denoising_lowers_the_error_of_a_supersampled_image():
+    noisy, truth = _rings_frames()
+    before = np.sqrt(np.mean((noisy - truth) ** 2))
+    after = np.sqrt(np.mean((D.denoise(noisy, 30.0) - truth) ** 2))
+    assert after < 0.6 * before, (before, after)  # measured: 0.152 -> 0.070
+
+
+def test_grey_stays_grey_and_bad_values_are_handled():
+    rng = np.random.default_rng(3)
+    grey = np.repeat(rng.random((30, 40, 1)), 3, axis=2)
+    grey[0, 0] = np.nan
+    grey[1, 1] = 7.0
+    out = D.denoise(grey, 8.0)
+    assert np.isfinite(out).all() and out.min() >= 0 and out.max() <= 1
+    assert np.array_equal(out[..., 0], out[..., 2])
+    for h in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError):
+            D.denoise(grey, h)
+
+
+def test_timed_denoise_is_single_threaded_and_restores_the_threads():
+    before = cv2.getNumThreads()
+    out, seconds = D.timed_denoise(np.full((20, 30, 3), 0.5), 5.0, repeats=2)
+    assert seconds > 0 and out.shape == (20, 30, 3) and cv2.getNumThreads() == before
+
+
+def test_render_denoise(tmp_path, capsys):
+    out = tmp_path / "dn.png"
+    rc = main(["render", str(ROOT / "examples" / "rings.shd"), "--size", "48x32",
+               "--supersample", "4", "--denoise", "12", "--backend", "interp", "-o", str(out)])
+    assert rc == 0 and out.is_file()
+    assert "denoised (h = 12;" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--denoise", "0"], "--denoise needs a strength h > 0"),
+    (["--denoise", "5", "--ground-truth"], "not to --ground-truth"),
+])
+def test_render_denoise_mistakes(tmp_path, capsys, args, message):
+    out = tmp_path / "x.png"
+    rc = main(["render", str(ROOT / "examples" / "rings.shd"), "--size", "8x8", *args,
+               "-o", str(out)])
+    assert rc == 2 and message in capsys.readouterr().err and not out.exists()
+
+
+def test_a_clear_message_without_the_extra(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "cv2", None)  # `import cv2` now raises ImportError
+    assert not D.available()
+    with pytest.raises(D.DenoiseUnavailable, match=r"pip install 'shd-smooth\[denoise\]'"):
+        D.denoise(np.zeros((8, 8, 3)), 5.0)
+    out = tmp_path / "x.png"
+    rc = main(["render", str(ROOT / "examples" / "rings.shd"), "--size", "8x8",
+               "--supersample", "2", "--denoise", "5", "-o", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "needs OpenCV: pip install 'shd-smooth[denoise]'" in err
+    assert not out.exists() and "Traceback" not in err
+    rc = main(["tune", str(ROOT / "examples" / "checkerboard.shd"), "--denoise", "5",
+               "-o", str(tmp_path / "t")])
+    assert rc == 1 and "needs OpenCV" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()
+
+
+TINY = ["--size", "40x24", "--points", "200", "--truth-samples", "48", "--population", "8",
+        "--generations", "2", "--repeats", "2", "--workers", "2", "--quiet"]
+
+
+@pytest.mark.gcc
+def test_tune_offers_denoised_copies_of_monte_carlo_variants(tmp_path, capsys):
+    checker = str(ROOT / "examples" / "checkerboard.shd")
+    first = tmp_path / "t"
+    assert main(["tune", checker, "--scene", "plane", *TINY, "-o", str(first)]) == 0
+    plain = json.loads((first / "frontier.json").read_text())
+    mc_rows = [r for r in plain["ours"] if r["genes"].get("mc")]
+    assert mc_rows, "the tiny tune's frontier has no Monte-Carlo variant to denoise"
+    archive = (first / "archive.jsonl").read_text()
+    rc = main(["tune", checker, "--scene", "plane", *TINY, "--no-search", "--denoise", "5,15",
+               "-o", str(first)])
+    assert rc == 0
+    assert (first / "archive.jsonl").read_text() == archive  # nothing searched
+    data = json.loads((first / "frontier.json").read_text())
+    bases = [d["base_id"] for d in data["denoised"]]
+    assert {r["id"] for r in mc_rows} <= set(bases)  # every Monte-Carlo member of the
+    assert all(bases.count(b) == 2 for b in bases)  # tuning frontier, at each strength
+    assert sorted({d["h"] for d in data["denoised"]}) == [5.0, 15.0]
+    for d in data["denoised"]:
+        assert d["frame_ms"] == pytest.approx(d["base_frame_ms"] + d["denoise_ms"])
+        assert d["denoise_ms"] > 0 and d["error"] > 0
+    kept = [r for r in data["ours"] if "denoise" in r]
+    for r in kept:  # a denoised variant on the frontier has its image and its schedule
+        assert (first / r["image"]).is_file() and (first / r["schedule"]).is_file()
+    assert "denoise h=" in (first / "measured.jsonl").read_text()
+
+
+def test_tune_no_search_needs_an_existing_tune(tmp_path, capsys):
+    rc = main(["tune", str(ROOT / "examples" / "checkerboard.shd"), "--no-search",
+               "-o", str(tmp_path / "new")])
+    assert rc == 1 and "holds none yet" in capsys.readouterr().err
