@@ -142,3 +142,33 @@ def test_tune_no_search_needs_an_existing_tune(tmp_path, capsys):
     rc = main(["tune", str(ROOT / "examples" / "checkerboard.shd"), "--no-search",
                "-o", str(tmp_path / "new")])
     assert rc == 1 and "holds none yet" in capsys.readouterr().err
+
+
+def test_the_suite_comparison_reads_before_and_after():
+    sys.path.insert(0, str(ROOT / "bench"))
+    import denoise_suite as DS
+    from suite_common import Combo
+
+    ss = [{"ok": True, "samples": n, "frame_ms": 10.0 * n, "error": 0.2 / n ** 0.5}
+          for n in (2, 4, 8, 16, 32)]
+    mc = {"ok": True, "id": 7, "frame_ms": 80.0, "error": 0.072, "genes": {"mc": 3}}
+    before = {"supersampling": ss, "dorn": [], "ours": [
+        {"ok": True, "id": 1, "frame_ms": 5.0, "error": 0.15, "genes": {"gaussian": 4}}, mc]}
+    dn = {**mc, "id": "7+dn30", "frame_ms": 90.0, "error": 0.05, "denoise": {"h": 30.0}}
+    after = {**before, "ours": before["ours"] + [dn], "denoised": [
+        {"id": "7+dn30", "base_id": 7, "h": 30.0, "denoise_ms": 10.0, "frame_ms": 90.0,
+         "error": 0.05, "base_frame_ms": 80.0, "base_error": 0.072},
+        {"id": "7+dn10", "base_id": 7, "h": 10.0, "denoise_ms": 10.0, "frame_ms": 90.0,
+         "error": 0.07, "base_frame_ms": 80.0, "base_error": 0.072}]}
+    assert DS.uses_mc(before) and not DS.uses_mc({"ours": [before["ours"][0]]})
+    r = DS.compare(Combo("checkerboard", "bumps", "plane"), before, after)
+    assert r["mc_variants"] == 1 and r["candidates"] == 2 and r["on_frontier"] == 1
+    assert r["variants"] == [{"id": 7, "ms": 80.0, "error": 0.072, "h": 30.0, "dn_ms": 90.0,
+                              "dn_error": 0.05}]
+    # SS8 (80 ms, 0.0707): without denoising nothing of ours reaches its error; with it the
+    # denoised copy (0.05, between SS8 and SS16: 0.05 = SS16's error, 160 ms) does
+    assert r["speedup"]["8"]["without"] is None
+    assert r["speedup"]["8"]["with"] == pytest.approx(160.0 / 90.0)
+    text = DS.summary([r], ["provenance line"])
+    assert "| checkerboard_bumps@plane | 1 | 1 of 2 | 0.0720 → 0.0500 |" in text
+    assert "| checkerboard_bumps@plane | #7 | 80.0, 0.0720 | 30 | 90.0, 0.0500 | 0.69 |" in text
