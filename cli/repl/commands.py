@@ -11,7 +11,7 @@ from shd_lang.diagnostics import InputError
 
 from . import compare
 from .reader import _FUNC_HEAD
-from .session import _DECL, Expression, ReplError, Session, fmt, inputs_of
+from .session import _DECL, Expression, ReplError, Session, inputs_of
 
 HELP = [
     ("x ~ 0.3 ± 0.25", "declare a random input (Gaussian; '+-' works too); vectors: "
@@ -82,23 +82,16 @@ def evaluate_expression(session: Session, text: str, file: str, out) -> None:
         from shd_lang.interp import evaluate
 
         value = evaluate(dag, means, 1)[:, 0]
-        print(f"{dag.out_type} {_vec(value)}  (no random input: nothing to smooth; declare "
+        print(f"{dag.out_type} {compare.vec(value)}  (no random input: nothing to smooth; declare "
               "one with x ~ MEAN ± SIGMA)", file=out)
         return
-    rows = compare.rows(dag, means, sigmas, session.schedule(dag) if session.custom() else None,
-                        only_current=not session.show_all, chosen=str(session.default))
-    truth = compare.truth(dag, means, sigmas, session.truth_samples)
     print(f"{dag.out_type}, smoothed over {_randoms(session, dag)}", file=out)
-    print(compare.table(rows, truth, session.marked()), file=out)
+    print(compare.report(session, dag, means, sigmas), file=out)
 
 
 def _randoms(session: Session, dag) -> str:
     return ", ".join(session.inputs[d.name].describe() for d in dag.inputs
                      if session.inputs[d.name].random)
-
-
-def _vec(v) -> str:
-    return fmt(v[0]) if len(v) == 1 else "(" + ", ".join(fmt(x) for x in v) + ")"
 
 
 def command(session: Session, text: str, out) -> bool:

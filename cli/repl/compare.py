@@ -132,7 +132,8 @@ def truth(dag: Dag, means: dict, sigmas: dict, samples: int, seed: int = 0,
     return Truth(mean, np.sqrt(var), stderr, how, nan_share)
 
 
-def _vec(v: np.ndarray) -> str:
+def vec(v) -> str:
+    """One number, or a parenthesised list for a vector's lanes."""
     return fmt(v[0]) if len(v) == 1 else "(" + ", ".join(fmt(x) for x in v) + ")"
 
 
@@ -154,10 +155,10 @@ def table(rs: list[Row], t: Truth | None, marked: str) -> str:
         m, s = r.mean[:, 0], r.std[:, 0]
         e1 = _err(m - t.mean[:, 0]) if t else ""
         e2 = _err(s - t.std[:, 0]) if t else ""
-        body.append([label, _vec(m), _vec(s), e1, e2])
+        body.append([label, vec(m), vec(s), e1, e2])
     if t is not None:
-        body.append(["truth", _vec(t.mean[:, 0]), _vec(t.std[:, 0]),
-                     "" if t.stderr is None else f"± {_vec(t.stderr[:, 0])}", ""])
+        body.append(["truth", vec(t.mean[:, 0]), vec(t.std[:, 0]),
+                     "" if t.stderr is None else f"± {vec(t.stderr[:, 0])}", ""])
     widths = [max(len(row[i]) for row in [head] + body if not row[1].startswith("(not"))
               for i in range(5)]
     lines = []
@@ -172,3 +173,10 @@ def table(rs: list[Row], t: Truth | None, marked: str) -> str:
             note += f"; warning: {100 * t.nan_share:.2g}% of the samples are NaN or infinite"
         lines.append(note)
     return "\n".join(lines)
+
+
+def report(session, dag: Dag, means: dict, sigmas: dict) -> str:
+    """The table for the session's rule choices: every rule (or only the chosen ones)."""
+    rs = rows(dag, means, sigmas, session.schedule(dag) if session.custom() else None,
+              only_current=not session.show_all, chosen=str(session.default))
+    return table(rs, truth(dag, means, sigmas, session.truth_samples), session.marked())

@@ -57,9 +57,6 @@ def pixel(session: Session, args: list[str]) -> str:
                         "give scene= for a shader defining 'shade'")
     means = {d.name: np.array([values[d.name]]) for d in dag.inputs}
     sigmas = {"x": (PIXEL_SIGMA,), "y": (PIXEL_SIGMA,)}
-    rows = compare.rows(dag, means, sigmas, session.schedule(dag) if session.custom() else None,
-                        only_current=not session.show_all, chosen=str(session.default))
-    truth = compare.truth(dag, means, sigmas, session.truth_samples)
     from shd_lang.interp import evaluate
 
     plain = evaluate(dag, means, 1)[:, 0]
@@ -67,4 +64,4 @@ def pixel(session: Session, args: list[str]) -> str:
     head = (f"{file} at pixel ({x:g}, {y:g}), {where}, t={t:g}, path {path}: "
             f"{dag.out_type}, {len(dag)} DAG nodes\n"
             f"plain {', '.join(f'{v:.6g}' for v in plain)}")
-    return head + "\n" + compare.table(rows, truth, session.marked())
+    return head + "\n" + compare.report(session, dag, means, sigmas)
