@@ -165,11 +165,16 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--backend", choices=("c", "interp"), default="c",
                    help="c (default) or the slow numpy interpreter")
     r.add_argument("--threads", type=int, default=1, help="threads for the C backend (default: 1)")
-    r.add_argument("--denoise", type=float, metavar="H",
-                   help="denoise the image (non-local means on a 3-level Laplacian pyramid, "
-                   "h = H on the finest level and 10 on the others; for Monte-Carlo variants, "
-                   "e.g. --supersample or mc rules). Needs pip install 'shd-smooth[denoise]'. "
-                   "Its time is included in the time printed")
+    r.add_argument("--denoise", metavar="H",
+                   help="denoise the image (non-local means on a Laplacian pyramid, strength H "
+                   "on the finest level; for Monte-Carlo variants, e.g. --supersample or mc "
+                   "rules). Needs pip install 'shd-smooth[denoise]'. Its time is included in "
+                   "the time printed")
+    r.add_argument("--denoise-coarse", metavar="C",
+                   help="strength on the pyramid's coarser levels (default: 10, the paper's)")
+    r.add_argument("--denoise-levels", metavar="L",
+                   help="pyramid levels, 1 to 6 (default: 3, the paper's; 1 filters the "
+                   "image itself)")
     r.set_defaults(handler=render.cmd_render)
 
     t = sub.add_parser(
@@ -227,9 +232,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a variant that runs longer than S seconds fails (default: 480)")
     t.add_argument("--denoise", metavar="H[,H...]",
                    help="also offer denoised copies of our frontier variants that use Monte "
-                   "Carlo, one per finest-level strength H (non-local means on a 3-level "
-                   "Laplacian pyramid, h = 10 on the coarser levels; the denoiser's time is "
-                   "added to theirs), e.g. 10,20,30,40. Needs pip install 'shd-smooth[denoise]'")
+                   "Carlo, one per setting (non-local means on a Laplacian pyramid, strength H "
+                   "on the finest level; the denoiser's time is added to theirs), e.g. "
+                   "10,20,30,40. Needs pip install 'shd-smooth[denoise]'")
+    t.add_argument("--denoise-coarse", metavar="C[,C...]",
+                   help="strengths on the coarser levels to try too (default: 10, the paper's)")
+    t.add_argument("--denoise-levels", metavar="L[,L...]",
+                   help="pyramid levels to try, 1 to 6 (default: 3, the paper's; 1 filters the "
+                   "image itself). Every combination of H, C and L is a setting")
     t.add_argument("--no-search", action="store_true",
                    help="re-measure an existing tune in DIR without searching further (e.g. "
                    "to add --denoise candidates to it)")

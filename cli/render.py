@@ -15,6 +15,7 @@ from shd_render.frame import (STREAM_SS, Frame, render, smoothed_program, stream
 from shd_render.images import SUFFIXES, read_image, write_image
 from shd_render.truth import ground_truth
 
+from . import denoise_args
 from .errors import UsageError
 
 
@@ -61,11 +62,11 @@ def cmd_render(args) -> int:
         raise UsageError("--samples must be positive")
     if args.threads < 1:
         raise UsageError("--threads must be positive")
-    if args.denoise is not None:
+    denoiser = denoise_args.settings(args.denoise, args.denoise_coarse, args.denoise_levels,
+                                     single=True)
+    if denoiser:
         from shd_render.denoise import DenoiseUnavailable, _cv2
 
-        if not (np.isfinite(args.denoise) and args.denoise > 0):
-            raise UsageError(f"--denoise needs a strength h > 0, got {args.denoise:g}")
         if args.ground_truth:
             raise UsageError("--denoise applies to rendered variants, not to --ground-truth")
         try:
@@ -93,11 +94,12 @@ def cmd_render(args) -> int:
             what = f"supersampled, {args.supersample} samples"
         result = render(program, frame, args.backend, args.threads)
         image, seconds = result.image, result.seconds
-        if args.denoise is not None:
+        if denoiser:
             from shd_render.denoise import timed_denoise
 
-            image, dn_seconds = timed_denoise(image, args.denoise, repeats=1)
-            what += f", denoised (h = {args.denoise:g}; {dn_seconds * 1e3:.1f} ms of the time)"
+            st = denoiser[0]
+            image, dn_seconds = timed_denoise(image, st.h, 1, st.h_coarse, st.levels)
+            what += f", denoised ({st.label()}; {dn_seconds * 1e3:.1f} ms of the time)"
             seconds += dn_seconds
     write_image(out, image)
     nan = int(np.isnan(image).any(axis=2).sum())

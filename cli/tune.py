@@ -6,6 +6,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from . import denoise_args
 from .errors import UsageError
 from .render import parse_size
 
@@ -67,14 +68,8 @@ def cmd_tune(args) -> int:
         raise UsageError("--dorn-share must be in [0, 1)")
     if args.variant_timeout <= 0:
         raise UsageError("--variant-timeout must be positive")
-    denoise: tuple[float, ...] = ()
-    if args.denoise:
-        try:
-            denoise = tuple(float(v) for v in args.denoise.split(","))
-        except ValueError:
-            raise UsageError(f"--denoise '{args.denoise}': expected strengths like 5,10,15") from None
-        if not all(v > 0 and v < 1e6 for v in denoise):
-            raise UsageError("--denoise strengths must be > 0")
+    denoise = tuple(denoise_args.settings(args.denoise, args.denoise_coarse,
+                                          args.denoise_levels))
     threads = args.threads or os.cpu_count() or 1
     config = TuneConfig(
         shader=args.file, geometry=args.scene, parallax=args.parallax,

@@ -30,7 +30,29 @@ def test_the_pyramid_alone_reconstructs_the_image(shape):
 
 def test_the_filter_changes_nothing_on_a_flat_image():
     img = np.full((40, 60, 3), 0.25)
-    assert np.abs(D.denoise(img, 10.0) - img).max() < 1e-12
+    for levels in (1, 3, 6):
+        assert np.abs(D.denoise(img, 10.0, 3.0, levels) - img).max() < 1e-12
+
+
+def test_a_pyramid_deeper_than_the_image_stops_at_one_pixel():
+    img = np.random.default_rng(2).random((5, 3))
+    bands = D.pyramid(img, 6)
+    assert len(bands) == 3 and bands[-1].shape == (2, 1)
+    assert np.abs(D.reconstruct(bands) - img).max() < 1e-12
+    assert D.denoise(np.repeat(img[..., None], 3, axis=2), 10.0, levels=6).shape == (5, 3, 3)
+
+
+def test_settings_grid_labels_and_cache_keys():
+    g = D.grid([10, 20], coarse=[3, 10], levels=[1, 3])
+    # one level ignores the coarse strength: one setting per h there
+    assert [s.slug() for s in g] == ["dn10L1", "dn20L1", "dn10c3L3", "dn20c3L3", "dn10", "dn20"]
+    assert D.Setting(10.0).key() == "denoise h=10.0 coarse=10.0 levels=3"  # the old cache key
+    assert D.Setting(10.0, 3.0, 1).key() == D.Setting(10.0, 10.0, 1).key()
+    assert D.Setting(10.0, 3.0, 1).to_json() == {"h": 10.0, "h_coarse": None, "levels": 1}
+    assert D.Setting(5.0, 3.0, 2).label() == "h=5, coarse 3, 2 levels"
+    for bad in ((0.0,), (5.0, -1.0), (5.0, 10.0, 0), (5.0, 10.0, 7), (float("inf"),)):
+        with pytest.raises(ValueError):
+            D.Setting(*bad)
 
 
 def _rings_frames(size=(120, 80)):
@@ -50,6 +72,8 @@ def test_denoising_lowers_the_error_of_a_supersampled_image():
     before = np.sqrt(np.mean((noisy - truth) ** 2))
     after = np.sqrt(np.mean((D.denoise(noisy, 30.0) - truth) ** 2))
     assert after < 0.6 * before, (before, after)  # measured: 0.152 -> 0.070
+    one_level = np.sqrt(np.mean((D.denoise(noisy, 30.0, levels=1) - truth) ** 2))
+    assert one_level < 0.8 * before, (before, one_level)
 
 
 def test_grey_stays_grey_and_bad_values_are_handled():
@@ -76,11 +100,22 @@ def test_render_denoise(tmp_path, capsys):
     rc = main(["render", str(ROOT / "examples" / "rings.shd"), "--size", "48x32",
                "--supersample", "4", "--denoise", "12", "--backend", "interp", "-o", str(out)])
     assert rc == 0 and out.is_file()
-    assert "denoised (h = 12;" in capsys.readouterr().out
+    assert "denoised (h=12, coarse 10, 3 levels;" in capsys.readouterr().out
+    rc = main(["render", str(ROOT / "examples" / "rings.shd"), "--size", "48x32",
+               "--supersample", "4", "--denoise", "12", "--denoise-levels", "1",
+               "--backend", "interp", "-o", str(out)])
+    assert rc == 0 and "denoised (h=12, 1 level;" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--denoise", "0"], "--denoise needs a strength h > 0"),
+    (["--denoise", "0"], "--denoise strengths must be > 0"),
+    (["--denoise", "nan"], "--denoise strengths must be > 0"),
+    (["--denoise", "x"], "--denoise 'x': expected strengths"),
+    (["--denoise", "5,10"], "--denoise takes one strength here"),
+    (["--denoise", "5", "--denoise-coarse", "0"], "--denoise-coarse strengths must be > 0"),
+    (["--denoise", "5", "--denoise-levels", "9"], "--denoise-levels must be from 1 to 6"),
+    (["--denoise", "5", "--denoise-levels", "1.5"], "--denoise-levels '1.5': expected whole"),
+    (["--denoise-levels", "1"], "--denoise-levels needs --denoise"),
     (["--denoise", "5", "--ground-truth"], "not to --ground-truth"),
 ])
 def test_render_denoise_mistakes(tmp_path, capsys, args, message):
@@ -121,21 +156,34 @@ def test_tune_offers_denoised_copies_of_monte_carlo_variants(tmp_path, capsys):
     assert mc_rows, "the tiny tune's frontier has no Monte-Carlo variant to denoise"
     archive = (first / "archive.jsonl").read_text()
     rc = main(["tune", checker, "--scene", "plane", *TINY, "--no-search", "--denoise", "5,15",
-               "-o", str(first)])
+               "--denoise-levels", "1,3", "--denoise-coarse", "4", "-o", str(first)])
     assert rc == 0
     assert (first / "archive.jsonl").read_text() == archive  # nothing searched
     data = json.loads((first / "frontier.json").read_text())
     bases = [d["base_id"] for d in data["denoised"]]
     assert {r["id"] for r in mc_rows} <= set(bases)  # every Monte-Carlo member of the
-    assert all(bases.count(b) == 2 for b in bases)  # tuning frontier, at each strength
+    assert all(bases.count(b) == 4 for b in bases)  # tuning frontier, at each setting
     assert sorted({d["h"] for d in data["denoised"]}) == [5.0, 15.0]
+    assert sorted({(d["levels"], d["h_coarse"]) for d in data["denoised"]},
+                  key=str) == [(1, None), (3, 4.0)]
+    ids = [d["id"] for d in data["denoised"]]
+    assert len(set(ids)) == len(ids) and f"{bases[0]}+dn5c4L3" in ids
     for d in data["denoised"]:
         assert d["frame_ms"] == pytest.approx(d["base_frame_ms"] + d["denoise_ms"])
         assert d["denoise_ms"] > 0 and d["error"] > 0
     kept = [r for r in data["ours"] if "denoise" in r]
     for r in kept:  # a denoised variant on the frontier has its image and its schedule
         assert (first / r["image"]).is_file() and (first / r["schedule"]).is_file()
-    assert "denoise h=" in (first / "measured.jsonl").read_text()
+    cache = (first / "measured.jsonl").read_text()
+    assert "denoise h=5.0 coarse=4.0 levels=3" in cache and "coarse=10.0 levels=1" in cache
+    # measured again with one of the same settings: reused from the cache, nothing added
+    n_lines = len(cache.splitlines())
+    rc = main(["tune", checker, "--scene", "plane", *TINY, "--no-search", "--denoise", "5",
+               "--denoise-levels", "1", "-o", str(first)])
+    assert rc == 0 and len((first / "measured.jsonl").read_text().splitlines()) == n_lines
+    again = json.loads((first / "frontier.json").read_text())["denoised"]
+    old = {d["id"]: d for d in data["denoised"]}
+    assert again and all(d["error"] == old[d["id"]]["error"] for d in again)
 
 
 def test_tune_no_search_needs_an_existing_tune(tmp_path, capsys):
@@ -163,12 +211,16 @@ def test_the_suite_comparison_reads_before_and_after():
     assert DS.uses_mc(before) and not DS.uses_mc({"ours": [before["ours"][0]]})
     r = DS.compare(Combo("checkerboard", "bumps", "plane"), before, after)
     assert r["mc_variants"] == 1 and r["candidates"] == 2 and r["on_frontier"] == 1
-    assert r["variants"] == [{"id": 7, "ms": 80.0, "error": 0.072, "h": 30.0, "dn_ms": 90.0,
+    assert r["variants"] == [{"id": 7, "ms": 80.0, "error": 0.072, "h": 30.0,
+                              "setting": "h 30, coarse 10, 3 levels", "dn_ms": 90.0,
                               "dn_error": 0.05}]
+    assert [round(v["ratio"], 3) for v in r["settings"]["h 10, coarse 10, 3 levels"]] == [0.972]
     # SS8 (80 ms, 0.0707): without denoising nothing of ours reaches its error; with it the
     # denoised copy (0.05, between SS8 and SS16: 0.05 = SS16's error, 160 ms) does
     assert r["speedup"]["8"]["without"] is None
     assert r["speedup"]["8"]["with"] == pytest.approx(160.0 / 90.0)
     text = DS.summary([r], ["provenance line"])
     assert "| checkerboard_bumps@plane | 1 | 1 of 2 | 0.0720 → 0.0500 |" in text
-    assert "| checkerboard_bumps@plane | #7 | 80.0, 0.0720 | 30 | 90.0, 0.0500 | 0.69 |" in text
+    assert ("| checkerboard_bumps@plane | #7 | 80.0, 0.0720 | h 30, coarse 10, 3 levels | "
+            "90.0, 0.0500 | 0.69 |") in text
+    assert "| h 30, coarse 10, 3 levels | 1 | 0.694 | 0.694 | 0.694 | 1 | 10 |" in text

@@ -149,89 +149,111 @@ class FrameHarness:
             return Measured(False, reason), None
         s = self.s
         n = s.width * s.height
-        grey = layout.outputs < 3
         main = self._run(lib, layout, s.time_frame, s.paths[0], s.repeats, 1)
         if not main.ok:
             return Measured(False, f"frame t={s.time_frame:g}: {main.reason}"), None
         frame_ms = main.seconds_per_point * n * 1e3
         threaded = self._run(lib, layout, s.time_frame, s.paths[0], s.repeats, s.threads)
         frame_ms_threads = threaded.seconds_per_point * n * 1e3 if threaded.ok else None
-        image = self._image(main.outputs)
-        errors: dict[str, float] = {}
-        transfer: dict[str, list[float]] = {}
-        nan = 0
+        frames, reason = self._frames(lib, layout, self._image(main.outputs))
+        if frames is None:
+            return Measured(False, reason), None
+        errors, transfer, nan = self._score(frames, layout, lambda img, main: img)
+        return (Measured(True, None, frame_ms, frame_ms_threads, errors, transfer, nan),
+                frames[(s.paths[0], s.time_frame)])
+
+    def _frames(self, lib: str, layout, main: np.ndarray | None = None
+                ) -> tuple[dict | None, str | None]:
+        """Every held-out frame's image by (path, time), rendered with `threads` threads;
+        `main`, if given, is the t = time_frame path-1 frame already rendered."""
+        s = self.s
+        frames = {}
         for path in s.paths:
             for time in s.times:
-                if path == s.paths[0] and time == s.time_frame:
-                    img = image
-                else:
-                    m = self._run(lib, layout, time, path, 1, s.threads)
-                    if not m.ok:
-                        return Measured(False, f"frame t={time:g} path {path}: {m.reason}"), None
-                    img = self._image(m.outputs)
-                err, bad = frame_error(img, self.truth(time, path), grey)
-                nan += bad
-                if path == s.paths[0]:
-                    errors[f"{time:g}"] = err
-                else:
-                    transfer.setdefault(f"{time:g}", []).append(err)
-        return Measured(True, None, frame_ms, frame_ms_threads, errors,
-                        {k: float(np.mean(v)) for k, v in transfer.items()}, nan), image
+                if main is not None and path == s.paths[0] and time == s.time_frame:
+                    frames[(path, time)] = main
+                    continue
+                m = self._run(lib, layout, time, path, 1, s.threads)
+                if not m.ok:
+                    return None, f"frame t={time:g} path {path}: {m.reason}"
+                frames[(path, time)] = self._image(m.outputs)
+        return frames, None
 
-
-    def measure_denoised(self, program: Dag, h: float, base: Measured,
-                         need_image: bool = True) -> tuple[Measured, float | None, np.ndarray | None]:
-        """The variant's frames denoised (render/denoise.py, finest-level strength h): its
-        errors, and its frame times plus the denoiser's single-threaded time on the
-        t = time_frame frame (minimum of `repeats`). Returns (measurement, denoise ms, image);
-        cached like `measure`."""
-        from shd_render.denoise import H_COARSE, LEVELS, denoise, timed_denoise
-
-        source, layout = emit(program, ["x", "y"])
-        key = (cache_key(source) + "|" + self.s.key() +
-               f"|denoise h={h!r} coarse={H_COARSE!r} levels={LEVELS}")
-        if key in self.cache and not need_image:
-            rec = self.cache[key]
-            return Measured.from_json(rec["measured"]), rec.get("denoise_ms"), None
-        lib, reason = build_or_reason(source)
-        if lib is None:
-            return Measured(False, reason), None, None
+    def _score(self, frames: dict, layout, post: Callable[[np.ndarray, bool], np.ndarray]
+               ) -> tuple[dict[str, float], dict[str, float], int]:
+        """Errors of post(frame, is the main frame) against the truths: path 1 by time, the
+        other paths averaged by time; and the NaN values of the frames as rendered."""
         s = self.s
         grey = layout.outputs < 3
         errors: dict[str, float] = {}
         transfer: dict[str, list[float]] = {}
-        nan, main_image, dn_seconds = 0, None, None
-        for path in s.paths:
-            for time in s.times:
-                run = self._run(lib, layout, time, path, 1, s.threads)
-                if not run.ok:
-                    return Measured(False, f"frame t={time:g} path {path}: {run.reason}"), None, None
-                raw = self._image(run.outputs)
-                if path == s.paths[0] and time == s.time_frame:
-                    img, dn_seconds = timed_denoise(raw, h, s.repeats)
-                    main_image = img
-                else:
-                    img = denoise(raw, h)
-                nan += int(np.isnan(raw).any(axis=2).sum())
-                err, _ = frame_error(img, self.truth(time, path), grey)
-                if path == s.paths[0]:
-                    errors[f"{time:g}"] = err
-                else:
-                    transfer.setdefault(f"{time:g}", []).append(err)
-        dn_ms = dn_seconds * 1e3
-        m = Measured(True, None, base.frame_ms + dn_ms if base.frame_ms is not None else None,
-                     base.frame_ms_threads + dn_ms if base.frame_ms_threads is not None else None,
-                     errors, {k: float(np.mean(v)) for k, v in transfer.items()}, nan)
-        if key not in self.cache:
+        nan = 0
+        for (path, time), raw in frames.items():
+            truth = self.truth(time, path)
+            out = post(raw, path == s.paths[0] and time == s.time_frame)
+            err, bad = frame_error(out, truth, grey)
+            nan += bad if out is raw else int(np.isnan(raw[..., :1] if grey else raw).sum())
+            if path == s.paths[0]:
+                errors[f"{time:g}"] = err
+            else:
+                transfer.setdefault(f"{time:g}", []).append(err)
+        return errors, {k: float(np.mean(v)) for k, v in transfer.items()}, nan
+
+    def measure_denoised(self, program: Dag, settings: list, base: Measured,
+                         need_image: Callable[[object], bool] = lambda st: True
+                         ) -> list[tuple[Measured, float | None, np.ndarray | None]]:
+        """The variant's frames denoised at each setting (render/denoise.Setting): per
+        setting, the errors and the frame times plus the denoiser's single-threaded time on
+        the t = time_frame frame (minimum of `repeats`), the denoiser's ms, and the denoised
+        main image if need_image(setting). The frames are rendered once for all settings;
+        measurements are cached like `measure` (a cached one keeps its times)."""
+        from shd_render.denoise import denoise, timed_denoise
+
+        source, layout = emit(program, ["x", "y"])
+        base_key = cache_key(source) + "|" + self.s.key() + "|"
+        results: dict = {}
+        todo = []
+        for st in settings:
+            rec = self.cache.get(base_key + st.key())
+            if rec is not None and not need_image(st):
+                results[st] = (Measured.from_json(rec["measured"]), rec.get("denoise_ms"), None)
+            else:
+                todo.append(st)
+        if todo:
+            lib, reason = build_or_reason(source)
+            frames, reason = (self._frames(lib, layout) if lib is not None else (None, reason))
+            if frames is None:
+                return [results.get(st, (Measured(False, reason), None, None)) for st in settings]
+        for st in todo:
+            key = base_key + st.key()
+            shown: dict = {}
+
+            def post(img, main, st=st, shown=shown):
+                if not main:
+                    return denoise(img, st.h, st.h_coarse, st.levels)
+                out, shown["seconds"] = timed_denoise(img, st.h, self.s.repeats, st.h_coarse,
+                                                      st.levels)
+                shown["image"] = out
+                return out
+
+            errors, transfer, nan = self._score(frames, layout, post)
+            image = shown["image"] if need_image(st) else None
+            if key in self.cache:  # this run only made the image
+                rec = self.cache[key]
+                results[st] = (Measured.from_json(rec["measured"]), rec.get("denoise_ms"), image)
+                continue
+            dn_ms = shown["seconds"] * 1e3
+            m = Measured(True, None,
+                         base.frame_ms + dn_ms if base.frame_ms is not None else None,
+                         base.frame_ms_threads + dn_ms if base.frame_ms_threads is not None
+                         else None, errors, transfer, nan)
             rec = {"key": key, "measured": m.to_json(), "denoise_ms": dn_ms}
             if self.cache_path is not None:
                 with self.cache_path.open("a") as fh:
                     fh.write(json.dumps(rec, sort_keys=True) + "\n")
             self.cache[key] = rec
-        else:  # a cached measurement keeps its times; this run only made the image
-            rec = self.cache[key]
-            return Measured.from_json(rec["measured"]), rec.get("denoise_ms"), main_image
-        return m, dn_ms, main_image
+            results[st] = (m, dn_ms, image)
+        return [results[st] for st in settings]
 
 
 def frame_error(image: np.ndarray, truth: np.ndarray, grey: bool) -> tuple[float, int]:

@@ -57,9 +57,9 @@ class TuneConfig:
     workers: int | None = None
     variant_timeout: float = 480.0
     command: str = ""
-    # finest-level strengths h: denoised copies of our Monte-Carlo frontier variants are
-    # offered as extra candidates (render/denoise.py); () for none
-    denoise: tuple[float, ...] = ()
+    # denoiser settings (render/denoise.Setting): denoised copies of our Monte-Carlo frontier
+    # variants are offered as extra candidates; () for none
+    denoise: tuple = ()
     search: bool = True  # False: re-measure an existing tune's frontiers without searching
 
     def identity(self, key: str) -> dict:
@@ -260,7 +260,7 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
         with_mc = [r for r in tuning_fronts.get("ours", [])
                    if family_counts(parse_genome(r.genome), problem.space)[0].get("mc")]
         total = (1 + len(SS_COUNTS) + sum(map(len, tuning_fronts.values()))
-                 + len(with_mc) * len(config.denoise))
+                 + (len(with_mc) if config.denoise else 0))
         count = iter(range(1, total + 1))
 
         def measured(label: str, slug: str, program) -> dict:
@@ -302,26 +302,26 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
                              "genes": fams, "rho": rhos})
             fronts[name] = rows
         denoised = []
-        from shd_render.denoise import H_COARSE as H_COARSE_DN
-
-        for row in [r for r in fronts.get("ours", []) if r["ok"] and r["genes"].get("mc")]:
-            for hv in config.denoise:
-                ui.note(f"  [{next(count)}/{total}] {row['label']} + denoise h={hv:g}")
-                slug = f"ours-{row['id']}-dn{hv:g}"
-                png = images / f"{slug}.png"
-                m, dn_ms, image = h.measure_denoised(programs[("ours", row["id"])], hv,
-                                                     Measured.from_json(row),
-                                                     need_image=not png.exists())
+        for row in [r for r in fronts.get("ours", []) if config.denoise and r["ok"]
+                    and r["genes"].get("mc")]:
+            ui.note(f"  [{next(count)}/{total}] {row['label']} + denoise "
+                    f"({len(config.denoise)} setting{'s' * (len(config.denoise) != 1)})")
+            pngs = {st: images / f"ours-{row['id']}-{st.slug()}.png" for st in config.denoise}
+            results = h.measure_denoised(programs[("ours", row["id"])], list(config.denoise),
+                                         Measured.from_json(row),
+                                         need_image=lambda st: not pngs[st].exists())
+            for st, (m, dn_ms, image) in zip(config.denoise, results):
                 if image is not None:
-                    write_image(png, image)
+                    write_image(pngs[st], image)
                 if not m.ok:
                     failures.append({"search": "denoise", "id": row["id"], "reason": m.reason,
-                                     "genome": slug})
+                                     "genome": pngs[st].stem})
                     continue
-                denoised.append({**row, **m.to_json(), "label": f"{row['label']} + denoise "
-                                 f"h={hv:g}", "id": f"{row['id']}+dn{hv:g}", "base_id": row["id"],
-                                 "denoise": {"h": hv, "h_coarse": H_COARSE_DN, "ms": dn_ms},
-                                 "image": f"images/{slug}.png"})
+                denoised.append({**row, **m.to_json(),
+                                 "label": f"{row['label']} + denoise {st.label()}",
+                                 "id": f"{row['id']}+{st.slug()}", "base_id": row["id"],
+                                 "denoise": {**st.to_json(), "ms": dn_ms},
+                                 "image": f"images/{pngs[st].name}"})
         sizes = {k: len(v) for k, v in fronts.items()}
         if denoised:
             fronts["ours"] = fronts["ours"] + denoised
@@ -343,7 +343,8 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
             "ours": final.get("ours", []), "dorn": final.get("dorn", []),
             "tuning_frontier_sizes": sizes,
             "denoised": [{"id": r["id"], "base_id": r["base_id"], "h": r["denoise"]["h"],
-                          "denoise_ms": r["denoise"]["ms"], "frame_ms": r["frame_ms"],
+                          "h_coarse": r["denoise"]["h_coarse"],
+                          "levels": r["denoise"]["levels"], "denoise_ms": r["denoise"]["ms"], "frame_ms": r["frame_ms"],
                           "error": r["error"], "ratio": r.get("ratio"),
                           "base_frame_ms": next(b["frame_ms"] for b in fronts["ours"]
                                                 if b["id"] == r["base_id"]),
