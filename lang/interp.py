@@ -72,10 +72,10 @@ def run_nodes(dag: Dag, bound: dict, n: int) -> dict[str, object]:
     return values
 
 
-def _run_mc(dag: Dag, node, args: list, n: int):
-    """A Monte-Carlo group: its body on `samples` draws of each input, per point."""
+def mc_bindings(dag: Dag, node, args: list) -> tuple[Dag, dict, int]:
+    """A Monte-Carlo group's body, its inputs bound to `samples` draws per point (point-major:
+    sample s of point i is entry i * samples + s), and `samples`."""
     key, samples, seed, flags = node.attrs
-    body = dag.regions[key]
     points = args[-1]
     bound = {}
     k = 0
@@ -90,6 +90,12 @@ def _run_mc(dag: Dag, node, args: list, n: int):
         else:
             bound[("#det", j)] = np.repeat(mean, samples)
             k += 1
+    return dag.regions[key], bound, samples
+
+
+def _run_mc(dag: Dag, node, args: list, n: int):
+    """A Monte-Carlo group: its body on `samples` draws of each input, per point."""
+    body, bound, samples = mc_bindings(dag, node, args)
     vals = run_nodes(body, bound, n * samples)
     means, variances = [], []
     for o in body.outputs:
