@@ -107,7 +107,7 @@ def build_region(dag: Dag, members: list[NodeId], needed: list[NodeId], random: 
                 externals.append(a)
             j = externals.index(a)
             args.append(b.input("#in" if a in random else "#det", j, src.kind))
-        local[nid] = b.apply(node.op, args)
+        local[nid] = b.apply(node.op, args, dag.spans.get(nid))  # spans: for --debug-nan
     outs = tuple(local[n] for n in needed)
     body = b.finish([], outs, None, "region", None)
     flags = "".join("r" if a in random else "d" for a in externals)
