@@ -83,6 +83,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--json", action="store_true",
                    help='print {"type", "mean", "variance"} as JSON (lists, even for a scalar; '
                    'non-finite numbers as the strings "nan", "inf", "-inf")')
+    e.add_argument("--debug-nan", action="store_true",
+                   help="if an output is NaN or infinite, name the node that produced it "
+                   "(op and source line:col), traced by the interpreter")
     e.set_defaults(handler=commands.cmd_eval)
 
     c = sub.add_parser("emit-c", help="write the C translation unit of a (smoothed) program",
@@ -165,6 +168,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--backend", choices=("c", "interp"), default="c",
                    help="c (default) or the slow numpy interpreter")
     r.add_argument("--threads", type=int, default=1, help="threads for the C backend (default: 1)")
+    r.add_argument("--debug-nan", action="store_true",
+                   help="report how many pixels are NaN or infinite and the node (op and "
+                   "source line:col) that produced them, traced by the interpreter at those "
+                   "pixels")
+    r.add_argument("--nan-mask", metavar="MASK.png",
+                   help="with --debug-nan: also write a mask, white where a pixel is NaN or "
+                   "infinite")
     r.add_argument("--denoise", metavar="H",
                    help="denoise the image (non-local means on a Laplacian pyramid, strength H "
                    "on the finest level; for Monte-Carlo variants, e.g. --supersample or mc "
@@ -243,6 +253,10 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--no-search", action="store_true",
                    help="re-measure an existing tune in DIR without searching further (e.g. "
                    "to add --denoise candidates to it)")
+    t.add_argument("--debug-nan", action="store_true",
+                   help="for every re-measured variant whose frames have NaN or infinite "
+                   "pixels: the node that produced them (in frontier.json and the report) "
+                   "and a mask image beside its image")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(handler=tune.cmd_tune)
 

@@ -148,6 +148,8 @@ def cmd_eval(args) -> int:
     else:
         mean = run_backend(dag, means, args.backend)
         var = np.zeros_like(mean)
+    if args.debug_nan:
+        debug_nan(sm.dag if smoothing else dag, means, np.concatenate([mean, var]), dag)
     for i, x in enumerate(mean):
         if np.isnan(x):
             print(f"{args.file}: warning: output lane {i} of '{dag.entry}' is NaN",
@@ -172,6 +174,18 @@ def cmd_eval(args) -> int:
                   f"error     {format_value(dag, mean - t_mean, smoothed=True)}"]
     print(json.dumps(result) if args.json else "\n".join(lines))
     return 0
+
+
+def debug_nan(dag: Dag, inputs: dict, outputs: np.ndarray, source: Dag) -> None:
+    """--debug-nan at one point: the interpreter traces the output lanes back."""
+    from shd_lang.nan_trace import trace
+
+    from shd_lang.nan_report import lines
+
+    tr = trace(dag, inputs)
+    backend_only = int(not np.isfinite(outputs).all() and tr.bad_count == 0)
+    for line in lines(tr, 1, "point", backend_only=backend_only, source=source):
+        print(line, file=sys.stderr)
 
 
 def run_backend(dag: Dag, inputs: dict, backend: str) -> np.ndarray:

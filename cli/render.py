@@ -1,6 +1,7 @@
 """`shd render` and `shd compare`."""
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +47,34 @@ def _pixel_program(args):
     return dag
 
 
+def _nan_mask_path(args, out: Path) -> Path | None:
+    if args.nan_mask is None:
+        if args.debug_nan and args.ground_truth:
+            raise UsageError("--debug-nan applies to rendered variants, not to --ground-truth")
+        return None
+    if not args.debug_nan:
+        raise UsageError("--nan-mask needs --debug-nan")
+    mask = Path(args.nan_mask)
+    if mask.suffix.lower() not in SUFFIXES:
+        raise UsageError(f"--nan-mask '{mask}': the image must end in .png or .exr")
+    if mask.resolve() == out.resolve():
+        raise UsageError("--nan-mask and -o name the same file")
+    return mask
+
+
+def _debug_nan(program, frame: Frame, image: np.ndarray, mask: Path | None, source) -> None:
+    from shd_render.nan_debug import trace_frame
+
+    from shd_lang.nan_report import lines
+
+    ft = trace_frame(program, frame, image)
+    for line in lines(ft.trace, ft.total, "pixels", ft.where, ft.backend_only, source):
+        print(line, file=sys.stderr)
+    if mask is not None:
+        write_image(mask, ft.mask())
+        print(f"wrote {mask} (white: NaN or infinite)", file=sys.stderr)
+
+
 def cmd_render(args) -> int:
     from .commands import schedule_from_args
 
@@ -73,6 +102,7 @@ def cmd_render(args) -> int:
             _cv2()
         except DenoiseUnavailable as exc:
             raise UsageError(f"--denoise: {exc}") from None
+    mask = _nan_mask_path(args, out)
     if args.scene:
         dag = compile_scene(args.file, Scene(args.scene, args.parallax))
     else:
@@ -94,6 +124,8 @@ def cmd_render(args) -> int:
             what = f"supersampled, {args.supersample} samples"
         result = render(program, frame, args.backend, args.threads)
         image, seconds = result.image, result.seconds
+        if args.debug_nan:
+            _debug_nan(program, frame, image, mask, dag)
         if denoiser:
             from shd_render.denoise import timed_denoise
 
@@ -102,9 +134,10 @@ def cmd_render(args) -> int:
             what += f", denoised ({st.label()}; {dn_seconds * 1e3:.1f} ms of the time)"
             seconds += dn_seconds
     write_image(out, image)
-    nan = int(np.isnan(image).any(axis=2).sum())
+    nan = int((~np.isfinite(image)).any(axis=2).sum())
     if nan:
-        print(f"warning: {nan} pixels are NaN (written as 0)")
+        print(f"warning: {nan} pixels are NaN or infinite (NaN written as 0)"
+              + ("" if args.debug_nan else "; --debug-nan finds where they come from"))
     print(f"wrote {out} ({width}x{height}, {what}) in {seconds * 1e3:.1f} ms "
           f"({args.backend}, {args.threads} thread{'s' if args.threads > 1 else ''})")
     return 0

@@ -79,7 +79,7 @@ def cmd_tune(args) -> int:
         frames=FrameSettings(width, height, truth_samples=args.truth_samples,
                              repeats=args.repeats, threads=threads),
         executor=args.executor, workers=args.workers, variant_timeout=args.variant_timeout,
-        denoise=denoise, search=not args.no_search,
+        denoise=denoise, search=not args.no_search, debug_nan=args.debug_nan,
         command=" ".join(["shd", "tune", *map(shlex.quote, sys.argv[2:])]))
     ui = BarUI(enabled=not args.quiet)
     try:
@@ -94,6 +94,15 @@ def cmd_tune(args) -> int:
     if star:
         print(f"Ours*: ours #{star['id']}: {_ms(star['frame_ms'])} ({star['ratio']:.2f}x plain), "
               f"error {_e(star['error'])}")
+    if args.debug_nan:
+        traced = [r for r in [plain, *result["supersampling"], *result["ours"], *result["dorn"]]
+                  if r.get("nan_trace")]
+        for r in traced:
+            first = (r["nan_trace"]["origins"] or [{}])[0]
+            print(f"debug-nan: {r['label']}: {r['nan_trace']['bad']} pixels, first produced "
+                  f"by {first.get('op')} at {first.get('at')} (mask: {r['nan_trace']['mask']})")
+        if not traced:
+            print("debug-nan: no re-measured variant on the frontier has NaN or infinite pixels")
     print(f"frontier: {len(result['ours'])} of ours, {len(result['dorn'])} Dorn; report: "
           f"{Path(args.output) / 'report.html'}")
     return 0

@@ -130,6 +130,15 @@ class FrameHarness:
             self.cache[key] = rec
         return m, image
 
+    def frame_image(self, program: Dag, time: float, path: int) -> np.ndarray | None:
+        """One frame of the variant (raw values), or None if it fails."""
+        source, layout = emit(program, ["x", "y"])
+        lib, _ = build_or_reason(source)
+        if lib is None:
+            return None
+        run = self._run(lib, layout, time, path, 1, self.s.threads)
+        return self._image(run.outputs) if run.ok else None
+
     def _run(self, lib: str, layout, time: float, path: int, repeats: int, threads: int):
         frame = self.s.frame(time, path)
         x, y = frame.pixels()

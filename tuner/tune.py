@@ -61,6 +61,7 @@ class TuneConfig:
     # variants are offered as extra candidates; () for none
     denoise: tuple = ()
     search: bool = True  # False: re-measure an existing tune's frontiers without searching
+    debug_nan: bool = False  # trace re-measured variants with NaN/infinite pixels to a node
 
     def identity(self, key: str) -> dict:
         """What must match for a directory to be resumed: what the archive's fitnesses and the
@@ -272,6 +273,9 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
                 write_image(png, image)
             if m.ok:
                 row["image"] = f"images/{slug}.png"
+                if config.debug_nan and m.nan:
+                    row["nan_trace"] = _trace_nan(h, program, dag, images / f"{slug}-nan.png",
+                                                  label, ui)
             else:
                 failures.append({"search": "re-measure", "id": None, "reason": m.reason,
                                  "genome": label})
@@ -353,6 +357,30 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
                          for r in fronts.get("ours", []) if "denoise" in r],
             "failures": failures,
             "headline": headline(final.get("ours", []), final.get("dorn", []), ss)}
+
+
+def _trace_nan(harness: FrameHarness, program, source, mask_path: Path, label: str,
+               ui: UI) -> dict | None:
+    """--debug-nan: the first held-out frame of the variant with NaN or infinite pixels,
+    traced to the nodes that produced them; its mask is written beside the image."""
+    from shd_lang.nan_report import lines, summary
+    from shd_render.images import write_image
+    from shd_render.nan_debug import bad_pixels, trace_frame
+
+    s = harness.s
+    for path in s.paths:
+        for time in (s.time_frame, *[t for t in s.times if t != s.time_frame]):
+            image = harness.frame_image(program, time, path)
+            if image is None or not len(bad_pixels(image)):
+                continue
+            ft = trace_frame(program, s.frame(time, path), image)
+            write_image(mask_path, ft.mask())
+            ui.note(f"  {label}: frame t = {time:g}, path {path}")
+            for line in lines(ft.trace, ft.total, "pixels", ft.where, ft.backend_only, source):
+                ui.note(f"    {line}")
+            return {"time": time, "path": path, "mask": f"images/{mask_path.name}",
+                    **summary(ft.trace, "pixels", ft.backend_only, source)}
+    return None
 
 
 def _final_frontier(rows: list[dict]) -> list[dict]:
