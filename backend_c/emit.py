@@ -227,7 +227,7 @@ class _Emitter:
         ]
         lines += ["    " + b for b in body]
         lines += ["  " + o for o in out_lines]
-        lines += ["  }", "  return 0;", "}", ""]
+        lines += ["  }", *self._inject_after(), "  return 0;", "}", ""]
         return "\n".join(_fix_line_directives(lines))
 
     def _inject(self) -> list[str]:
@@ -235,6 +235,19 @@ class _Emitter:
             return ["  { volatile int *p = (volatile int *)0; *p = 1; }"]
         if self.inject == "hang":
             return ["  for (;;) { __asm__ volatile(\"\"); }"]
+        if self.inject == "oom":  # takes up to 4 GiB, touched; aborts when refused
+            return ["  for (int k = 0; k < 16; ++k) {",
+                    "    char *p = (char *)__builtin_malloc((__SIZE_TYPE__)1 << 28);",
+                    "    if (!p) __builtin_abort();",
+                    "    __builtin_memset(p, 1, (__SIZE_TYPE__)1 << 28);",
+                    "  }"]
+        return []
+
+    def _inject_after(self) -> list[str]:
+        if self.inject == "garbage":  # NaN, infinity and huge values in every output
+            return [f"  for (int64_t k = 0; k < n * {len(self.dag.outputs)}; ++k)",
+                    "    out[k] = k % 3 == 0 ? __builtin_nan(\"\") : "
+                    "k % 3 == 1 ? __builtin_inf() : 1e300;"]
         return []
 
     def statement(self, nid: NodeId, node: Node) -> list[str]:
@@ -327,7 +340,8 @@ def _c_comment(text: str) -> str:
 def emit(dag: Dag, varying=None, inject: str | None = None,
          lazy: bool = True) -> tuple[str, Layout]:
     """C source for `dag` and its input layout. `varying`: names of per-point inputs
-    (default: all). `inject` ("segv" or "hang") is a test-only hook for failure tests.
+    (default: all). `inject` ("segv", "hang", "oom" or "garbage") is a test-only hook for
+    failure tests.
     `lazy`: compute what only one side of a select needs inside that side's branch
     (False: every node unconditionally, for comparison)."""
     layout = Layout.of(dag, [d.name for d in dag.inputs] if varying is None else varying)

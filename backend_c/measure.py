@@ -25,6 +25,7 @@ from multiprocessing.connection import Connection
 import numpy as np
 
 from .emit import Layout
+from .measure_worker import EXIT_NO_MEMORY, PARENT_ENV
 
 
 @dataclass
@@ -48,10 +49,12 @@ class Job:
 
 
 class MeasurePool:
-    """One worker process at a time, restarted after a failure or every `recycle` jobs."""
+    """One worker process at a time, restarted after a failure or every `recycle` jobs.
+    `memory_limit` (bytes) bounds the worker's address space; None: no limit."""
 
-    def __init__(self, timeout: float = 60.0, recycle: int = 100):
-        self.timeout, self.recycle = timeout, recycle
+    def __init__(self, timeout: float = 60.0, recycle: int = 100,
+                 memory_limit: int | None = None):
+        self.timeout, self.recycle, self.memory_limit = timeout, recycle, memory_limit
         self._proc: subprocess.Popen | None = None
         self._jobs_out = self._results_in = None
         self._reaper = None
@@ -62,9 +65,10 @@ class MeasurePool:
         res_r, res_w = os.pipe()
         try:
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "shd_backend_c.measure_worker", str(job_r), str(res_w)],
+                [sys.executable, "-m", "shd_backend_c.measure_worker", str(job_r), str(res_w),
+                 *([str(int(self.memory_limit))] if self.memory_limit else [])],
                 stdin=subprocess.DEVNULL, stdout=_stderr_fd(), pass_fds=(job_r, res_w),
-                close_fds=True)
+                close_fds=True, env={**os.environ, PARENT_ENV: str(os.getpid())})
         except BaseException:
             for fd in (job_w, res_r):
                 os.close(fd)
@@ -115,10 +119,22 @@ class MeasurePool:
             except subprocess.TimeoutExpired:
                 code = None
             self._stop(kill=True)
-            return Measurement(False, reason=_death(code))
+            return Measurement(False, reason=_death(code) + self._memory_note(code))
         if status != "ok":
+            if value == "out of memory":
+                value += self._memory_note(None)
             return Measurement(False, reason=value)
         return Measurement(True, value, outputs)
+
+    def _memory_note(self, code: int | None) -> str:
+        """A hint for deaths that running out of memory causes (a refused malloc aborts; the
+        kernel's OOM killer sends SIGKILL)."""
+        if code is not None and code not in (-signal.SIGABRT, -signal.SIGKILL,
+                                             EXIT_NO_MEMORY):
+            return ""
+        if self.memory_limit:
+            return f" (the measuring process is limited to {self.memory_limit / 2**30:.3g} GiB)"
+        return " (out of memory?)" if code == -signal.SIGKILL else ""
 
     def close(self) -> None:
         self._stop()
@@ -146,6 +162,8 @@ def _kill(proc: subprocess.Popen) -> None:
 
 
 def _death(code: int | None) -> str:
+    if code == EXIT_NO_MEMORY:
+        return "out of memory: the job's inputs did not fit"
     if code is not None and code < 0:
         try:
             return f"crashed: killed by {signal.Signals(-code).name}"

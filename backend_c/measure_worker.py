@@ -1,6 +1,6 @@
 """measure_worker: the serve loop of a MeasurePool worker, run as its own program.
 
-    python -m shd_backend_c.measure_worker JOB_FD RESULT_FD
+    python -m shd_backend_c.measure_worker JOB_FD RESULT_FD [MEMORY_BYTES]
 
 Assumes it was started by `shd_backend_c.measure.MeasurePool`: JOB_FD is the read end of a
 pipe carrying pickled `Job`s (and `None` to stop), RESULT_FD the write end of a pipe that
@@ -8,16 +8,23 @@ gets one `(status, value, outputs)` tuple per job, both framed by
 `multiprocessing.connection.Connection`. Guarantees: libraries are loaded once per path and
 kept loaded (dlopen caches by path anyway); an exception is reported as `("error", text,
 None)` and the loop goes on; end of input or `None` ends the process with exit code 0.
-Ctrl-C is ignored here: the parent decides when the worker stops.
+Ctrl-C is ignored here: the parent decides when the worker stops. With MEMORY_BYTES the
+process's address space is limited to it (RLIMIT_AS): a program that takes more fails here
+(MemoryError: "out of memory"; or a refused malloc in C) instead of the machine running out.
 """
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import time
 from multiprocessing.connection import Connection
 
 import numpy as np
+
+
+PARENT_ENV = "SHD_MEASURE_PARENT"  # the pool's pid, set by MeasurePool
+EXIT_NO_MEMORY = 3  # the exit code when a job does not fit in the memory limit
 
 
 def serve(jobs: Connection, results: Connection) -> None:
@@ -29,6 +36,8 @@ def serve(jobs: Connection, results: Connection) -> None:
             job = jobs.recv()
         except EOFError:
             return
+        except MemoryError:  # the job's inputs do not fit: the pipe is out of step, so stop
+            sys.exit(EXIT_NO_MEMORY)
         if job is None:
             return
         try:
@@ -45,17 +54,34 @@ def serve(jobs: Connection, results: Connection) -> None:
                 prog.run(job.varying, job.uniform, 0, job.threads, out)
                 best = min(best, time.perf_counter() - start)
             reply = ("ok", best / max(n, 1), out if job.want_outputs else None)
+        except MemoryError:
+            reply = ("error", "out of memory", None)
         except Exception as exc:  # noqa: BLE001 - reported to the caller as a failed measurement
             reply = ("error", f"{type(exc).__name__}: {exc}", None)
         try:
-            results.send(reply)
+            try:
+                results.send(reply)
+            except MemoryError:  # the outputs fit, but not a pickled copy of them as well
+                reply = out = None
+                results.send(("error", "out of memory", None))
         except (BrokenPipeError, OSError):
             return  # the parent is gone
 
 
 def main(argv: list[str]) -> None:
+    from .lifetime import die_with_parent
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    job_fd, result_fd = (int(a) for a in argv)
+    # a hanging variant would not notice its pipe closing
+    die_with_parent(int(os.environ.get(PARENT_ENV, "0")))
+    job_fd, result_fd = int(argv[0]), int(argv[1])
+    import resource
+
+    # a crashing variant is a result, not a core file (writing one can take a minute)
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+    if len(argv) > 2:
+        limit = int(argv[2])
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     serve(Connection(job_fd, writable=False), Connection(result_fd, readable=False))
 
 

@@ -240,6 +240,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="processes of the local pool (default: all cores)")
     t.add_argument("--variant-timeout", type=float, default=480.0, metavar="S",
                    help="a variant that runs longer than S seconds fails (default: 480)")
+    t.add_argument("--variant-memory", type=float, metavar="GIB",
+                   help="a variant whose measuring process needs more than GIB GiB of memory "
+                   "fails, and the tune goes on (default: half the machine's memory; 0: no "
+                   "limit)")
     t.add_argument("--denoise", metavar="H[,H...]",
                    help="also offer denoised copies of our frontier variants that use Monte "
                    "Carlo, one per setting (non-local means on a Laplacian pyramid, strength H "

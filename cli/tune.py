@@ -66,8 +66,9 @@ def cmd_tune(args) -> int:
         raise UsageError("--minutes must be a positive number")
     if not 0.0 <= args.dorn_share < 1.0:
         raise UsageError("--dorn-share must be in [0, 1)")
-    if args.variant_timeout <= 0:
+    if not args.variant_timeout > 0:
         raise UsageError("--variant-timeout must be positive")
+    memory = _variant_memory(args.variant_memory)
     denoise = tuple(denoise_args.settings(args.denoise, args.denoise_coarse,
                                           args.denoise_levels))
     threads = args.threads or os.cpu_count() or 1
@@ -79,6 +80,7 @@ def cmd_tune(args) -> int:
         frames=FrameSettings(width, height, truth_samples=args.truth_samples,
                              repeats=args.repeats, threads=threads),
         executor=args.executor, workers=args.workers, variant_timeout=args.variant_timeout,
+        variant_memory=memory,
         denoise=denoise, search=not args.no_search, debug_nan=args.debug_nan,
         command=" ".join(["shd", "tune", *map(shlex.quote, sys.argv[2:])]))
     ui = BarUI(enabled=not args.quiet)
@@ -106,6 +108,20 @@ def cmd_tune(args) -> int:
     print(f"frontier: {len(result['ours'])} of ours, {len(result['dorn'])} Dorn; report: "
           f"{Path(args.output) / 'report.html'}")
     return 0
+
+
+def _variant_memory(gib: float | None) -> int | None:
+    """Bytes for --variant-memory (default: half the machine's memory; 0: no limit)."""
+    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    if gib is None:
+        return total // 2
+    if not (gib >= 0 and gib < 1e6):
+        raise UsageError(f"--variant-memory must be a number of GiB >= 0, got {gib:g}")
+    if gib == 0:
+        return None
+    if gib < 0.5:
+        raise UsageError(f"--variant-memory {gib:g}: a measuring process needs at least 0.5 GiB")
+    return int(gib * 2**30)
 
 
 def _ms(v) -> str:

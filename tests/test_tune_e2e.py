@@ -124,7 +124,10 @@ def test_tune_through_a_real_dask_cluster(tmp_path):
 
 
 @pytest.mark.gcc
-def test_a_terminated_tune_leaves_no_processes_and_resumes(tmp_path):
+@pytest.mark.parametrize("how", ["SIGTERM", "Ctrl-C", "SIGKILL"])
+def test_a_terminated_tune_leaves_no_processes_and_resumes(tmp_path, how):
+    """kill, Ctrl-C at a terminal (SIGINT to the whole process group) and kill -9: no
+    traceback, no process left, and a resume keeps every variant measured before."""
     import os
     import signal
     import subprocess
@@ -142,9 +145,14 @@ def test_a_terminated_tune_leaves_no_processes_and_resumes(tmp_path):
             break
         time.sleep(0.05)
     assert proc.poll() is None, proc.stderr.read()
-    proc.send_signal(signal.SIGTERM)
+    if how == "Ctrl-C":
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(getattr(signal, how))
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143 and "terminated" in err and "Traceback" not in err
+    code, said = {"SIGTERM": (143, "terminated"), "Ctrl-C": (130, "interrupted"),
+                  "SIGKILL": (-9, "")}[how]
+    assert proc.returncode == code and said in err and "Traceback" not in err
     for _ in range(100):  # every worker of the tune (same process group) is gone
         try:
             os.killpg(proc.pid, 0)

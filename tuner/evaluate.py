@@ -34,6 +34,7 @@ class CEvaluator:
     executor: Executor
     timeout: float = 480.0  # the per-variant limit, seconds
     repeats: int = 5
+    memory: int | None = None  # bytes a measuring process may take; None: no limit
     known: dict[str, Fitness] = field(default_factory=dict)  # by C hash
     measured: int = 0  # unique programs built and measured by this evaluator
 
@@ -61,7 +62,7 @@ class CEvaluator:
             if key in self.known or key in pending:
                 continue
             fut = self.executor.submit(worker.run_outputs, source, layout, *p.bind(layout),
-                                       self.timeout)
+                                       self.timeout, self.memory)
             pending[key] = (source, layout, fut)
         errors: dict[str, tuple[float, int]] = {}
         for key, (source, layout, fut) in pending.items():
@@ -75,7 +76,7 @@ class CEvaluator:
             if key not in errors:
                 continue
             fut = self.executor.submit(worker.run_timing, source, layout, *p.bind(layout),
-                                       self.timeout, self.repeats, 1)
+                                       self.timeout, self.repeats, 1, self.memory)
             ok, value = _result(fut)
             err, nan = errors[key]
             self.known[key] = (Fitness(value * 1e6, err, True, None, nan, key) if ok

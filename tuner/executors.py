@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import signal
 from collections.abc import Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
 from urllib.parse import urlsplit
@@ -33,7 +34,8 @@ def make_executor(spec: str | None, workers: int | None,
                   connect_timeout: float = CONNECT_TIMEOUT) -> Iterator[Executor]:
     if spec is None or spec == "process":
         pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count(),
-                                   mp_context=multiprocessing.get_context("spawn"))
+                                   mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_ignore_interrupts)
         with _cancel_on_error(pool, lambda: pool.shutdown(wait=False, cancel_futures=True)):
             yield pool
     elif _is_tcp_address(spec):
@@ -44,6 +46,17 @@ def make_executor(spec: str | None, workers: int | None,
     else:
         raise InputError(f"unknown executor {spec!r}: use 'process' (a local process pool, "
                          "the default) or tcp://HOST:PORT (the address of a Dask scheduler)")
+
+
+def _ignore_interrupts() -> None:
+    """In a pool worker: Ctrl-C at a terminal reaches the whole process group, but it is the
+    tune's to handle (it shuts the pool down); a worker must not die printing a traceback.
+    And a worker ends with its tune, even one killed with SIGKILL."""
+    from shd_backend_c.lifetime import die_with_parent
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = multiprocessing.parent_process()
+    die_with_parent(parent.pid if parent is not None else None)
 
 
 def executor_workers(executor: Executor) -> int:

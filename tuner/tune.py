@@ -28,6 +28,7 @@ from shd_render.frame import STREAM_SS, stream_seed, supersampled_program
 from shd_render.truth import program_key
 
 from .archive import Archive
+from .dirlock import LOCK_NAME, locked
 from .evaluate import CEvaluator
 from .genome import family_counts, parse_genome
 from .machine import machine
@@ -56,6 +57,7 @@ class TuneConfig:
     executor: str | None = None
     workers: int | None = None
     variant_timeout: float = 480.0
+    variant_memory: int | None = None  # bytes a measuring process may take; None: no limit
     command: str = ""
     # denoiser settings (render/denoise.Setting): denoised copies of our Monte-Carlo frontier
     # variants are offered as extra candidates; () for none
@@ -109,7 +111,7 @@ def _check_dir(out: Path, identity: dict) -> dict:
             raise InputError(f"'{out}' holds a tune with different {what}; resume it with the "
                              "same settings or use a new -o DIRECTORY")
         return state
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+    if out.exists() and (not out.is_dir() or any(p.name != LOCK_NAME for p in out.iterdir())):
         raise InputError(f"'{out}' exists and is not a shd tune directory; not touching it "
                          "(choose a new -o DIRECTORY)")
     return {"version": STATE_VERSION, "identity": identity, "sessions": []}
@@ -148,18 +150,19 @@ def tune(config: TuneConfig, out: Path, ui: UI = QuietUI()) -> dict:
             _cv2()
         except DenoiseUnavailable as exc:
             raise InputError(f"shd tune --denoise: {exc}") from None
-    with make_executor(config.executor, config.workers) as ex:  # fails fast on a bad address
-        out.mkdir(parents=True, exist_ok=True)
+    with make_executor(config.executor, config.workers) as ex, locked(out):
+        # read again under the lock: a tune that ran meanwhile may have added a session
+        state = _check_dir(out, config.identity(key))
         outcomes, problem, archive, searches = _search(config, out, dag, key, state, ex, ui)
-    ui.note("re-measuring the frontiers and the baselines on full frames")
-    result = _remeasure(config, out, dag, problem, archive, searches, ui)
-    result["search"] = _search_stats(state, archive, outcomes)
-    result["version"] = STATE_VERSION
-    result["command"] = config.command
-    _write_json(out / "frontier.json", result)
-    from .report import write_report
+        ui.note("re-measuring the frontiers and the baselines on full frames")
+        result = _remeasure(config, out, dag, problem, archive, searches, ui)
+        result["search"] = _search_stats(state, archive, outcomes)
+        result["version"] = STATE_VERSION
+        result["command"] = config.command
+        _write_json(out / "frontier.json", result)
+        from .report import write_report
 
-    report = write_report(out)
+        report = write_report(out)
     ui.note(f"report: {report}")
     return result
 
@@ -193,7 +196,8 @@ def _search(config: TuneConfig, out: Path, dag, key: str, state: dict, ex, ui: U
     start = time.monotonic()
     budget = config.minutes * 60.0 if config.minutes is not None else None
     outcomes = {}
-    evaluator = CEvaluator(problem, ex, timeout=config.variant_timeout)
+    evaluator = CEvaluator(problem, ex, timeout=config.variant_timeout,
+                           memory=config.variant_memory)
     for r in archive.records:  # identical C is measured once, across sessions too
         if r.fitness.c_hash:
             evaluator.known.setdefault(r.fitness.c_hash, r.fitness)
@@ -249,7 +253,7 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
     sched_dir.mkdir(exist_ok=True)
     failures = [{"search": r.search, "id": r.id, "reason": r.fitness.reason, "genome": r.genome}
                 for r in archive.records if not r.fitness.ok]
-    with MeasurePool(timeout=config.variant_timeout) as pool:
+    with MeasurePool(timeout=config.variant_timeout, memory_limit=config.variant_memory) as pool:
         h = FrameHarness(dag, s, pool, out / "measured.jsonl", config.variant_timeout, ui.note)
         truth = h.truth(s.time_frame, s.paths[0])
         write_image(images / f"truth-t{s.time_frame:g}.png", truth)

@@ -16,10 +16,14 @@ from shd_backend_c.measure import Job, MeasurePool
 _POOL: MeasurePool | None = None
 
 
-def _pool() -> MeasurePool:
+def _pool(memory: int | None = None) -> MeasurePool:
+    """This process's measuring pool, its worker's memory limited to `memory` bytes."""
     global _POOL
+    if _POOL is not None and _POOL.memory_limit != memory:
+        _POOL.close()
+        _POOL = None
     if _POOL is None:
-        _POOL = MeasurePool()
+        _POOL = MeasurePool(memory_limit=memory)
     return _POOL
 
 
@@ -33,23 +37,24 @@ def build_or_reason(source: str) -> tuple[str | None, str | None]:
 
 
 def run_outputs(source: str, layout: Layout, varying: np.ndarray, uniform: np.ndarray,
-                timeout: float) -> tuple[bool, object]:
+                timeout: float, memory: int | None = None) -> tuple[bool, object]:
     """Build and evaluate once: (True, outputs (lanes, n)) or (False, reason)."""
     lib, reason = build_or_reason(source)
     if lib is None:
         return False, reason
-    m = _pool().measure(Job(lib, layout, varying, uniform, repeats=1, warmup=0,
-                            want_outputs=True), timeout)
+    m = _pool(memory).measure(Job(lib, layout, varying, uniform, repeats=1, warmup=0,
+                                  want_outputs=True), timeout)
     return (True, m.outputs) if m.ok else (False, m.reason)
 
 
 def run_timing(source: str, layout: Layout, varying: np.ndarray, uniform: np.ndarray,
-               timeout: float, repeats: int = 5, threads: int = 1) -> tuple[bool, object]:
+               timeout: float, repeats: int = 5, threads: int = 1,
+               memory: int | None = None) -> tuple[bool, object]:
     """Build and time: (True, seconds per point, the minimum of `repeats` runs after a warm-up)
     or (False, reason)."""
     lib, reason = build_or_reason(source)
     if lib is None:
         return False, reason
-    m = _pool().measure(Job(lib, layout, varying, uniform, repeats=repeats, warmup=1,
-                            threads=threads), timeout)
+    m = _pool(memory).measure(Job(lib, layout, varying, uniform, repeats=repeats, warmup=1,
+                                  threads=threads), timeout)
     return (True, m.seconds_per_point) if m.ok else (False, m.reason)
