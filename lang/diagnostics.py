@@ -50,16 +50,27 @@ def _header(span: Span | None, kind: str, message: str) -> str:
     return f"{span}: {kind}: {message}" if span else f"shd: {kind}: {message}"
 
 
+MAX_EXCERPT = 200  # characters of a long source line shown, around the caret
+
+
 def _excerpt(span: Span | None, sources: "SourceMap | None") -> list[str]:
     if span is None or sources is None:
         return []
     text = sources.line(span.file, span.line)
     if text is None:
         return []
-    shown = text.expandtabs(1)
+    shown = text.expandtabs(1)  # one column a tab, so the caret stays under its column
+    col = span.col
     width = (span.end_col - span.col) if span.end_line == span.line else len(shown) - span.col + 1
-    width = max(1, min(width, max(1, len(shown) - span.col + 1)))
-    return [f"  {shown}", "  " + " " * (span.col - 1) + "^" + "~" * (width - 1)]
+    if len(shown) > MAX_EXCERPT:  # a window around the caret, with '...' where it is cut
+        start = max(0, min(col - 1 - MAX_EXCERPT // 4, len(shown) - MAX_EXCERPT))
+        cut = shown[start:start + MAX_EXCERPT]
+        before = "..." if start > 0 else ""
+        shown = before + cut + ("..." if start + MAX_EXCERPT < len(shown) else "")
+        col = col - start + len(before)
+        width = min(width, len(before) + len(cut) - col + 1)
+    width = max(1, min(width, max(1, len(shown) - col + 1)))
+    return [f"  {shown}", "  " + " " * (col - 1) + "^" + "~" * (width - 1)]
 
 
 @dataclass
@@ -67,16 +78,22 @@ class SourceMap:
     """Source texts by file name, so diagnostics can quote the offending line."""
 
     texts: dict[str, str] = field(default_factory=dict)
+    _lines: dict[str, list[str]] = field(default_factory=dict, repr=False, compare=False)
 
     def add(self, name: str, text: str) -> None:
         self.texts[name] = text
+        self._lines.pop(name, None)
 
     def line(self, name: str, line: int) -> str | None:
         text = self.texts.get(name)
         if text is None:
             return None
-        lines = text.splitlines()
-        return lines[line - 1] if 0 < line <= len(lines) else None
+        lines = self._lines.get(name)
+        if lines is None:  # split once: a file with thousands of errors is quoted as often
+            # Lines end at '\n' only, as the lexer counts them: str.splitlines() would also
+            # split at form feeds, U+2028 and more, and quote the wrong line after them.
+            lines = self._lines[name] = text.split("\n")
+        return lines[line - 1].removesuffix("\r") if 0 < line <= len(lines) else None
 
 
 class ShdError(Exception):
@@ -87,8 +104,12 @@ class ShdError(Exception):
         self.diagnostics = list(diagnostics)
         self.sources = sources
 
-    def render(self) -> str:
-        return "\n".join(d.render(self.sources) for d in self.diagnostics)
+    def render(self, limit: int = 100) -> str:
+        """Every diagnostic, up to `limit`; then how many more there are."""
+        out = [d.render(self.sources) for d in self.diagnostics[:limit]]
+        if len(self.diagnostics) > limit:
+            out.append(f"shd: note: {len(self.diagnostics) - limit} more errors not shown")
+        return "\n".join(out)
 
 
 class CompileError(ShdError):

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from . import syntax as S
 from .diagnostics import CompileError, InputError, Note, SourceMap, Span, error
-from .parser import parse
+from .parser import normalize_newlines, parse
 
 STDLIB = Path(__file__).resolve().parent.parent / "stdlib"
 
@@ -28,8 +28,10 @@ def read_source(path: Path) -> str:
     try:
         return data.decode("utf-8").removeprefix("\ufeff")  # a byte-order mark is not code
     except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        # Place it as the parser would: lines as it counts them, columns in characters.
+        head = normalize_newlines(data[: exc.start].decode("utf-8").removeprefix("\ufeff"))
+        line = head.count("\n") + 1
+        col = len(head) - (head.rfind("\n") + 1) + 1
         span = Span(str(path), line, col, line, col + 1)
         raise CompileError([error("file is not UTF-8 text (is it a binary file?)", span)]) from None
 
@@ -40,6 +42,10 @@ def display_name(path: Path) -> str:
         return str(path.relative_to(Path.cwd()))
     except ValueError:
         return str(path)
+
+
+def _shorten(text: str, limit: int = 200) -> str:
+    return text if len(text) <= limit else f"{text[:limit - 40]}...{text[-30:]} ({len(text)} characters)"
 
 
 def resolve(name: str, importer: Path) -> Path:
@@ -67,16 +73,27 @@ def load_program(text: str, file: str, sources: SourceMap | None = None) -> tupl
                 if target in seen:
                     continue
                 seen[target] = True
-                if not target.is_file():
+                try:
+                    found = target.is_file()
+                except OSError as exc:  # e.g. a name too long for the file system
+                    found, why = False, exc.strerror or str(exc)
+                else:
+                    why = None
+                if not found:
                     where = "stdlib/" if not item.path.endswith(".shd") else str(mpath.parent) + "/"
-                    errors.append(error(f"cannot find module '{item.path}'", item.span,
-                                        Note(f"looked for {display_name(target)} (in {where})")))
+                    looked = Note(f"looked for {_shorten(display_name(target))} (in {where})")
+                    notes = (looked, Note(why)) if why else (looked,)
+                    errors.append(error(f"cannot find module '{_shorten(item.path)}'", item.span,
+                                        *notes))
                     continue
                 try:
                     child = parse(read_source(target), display_name(target), sources)
                 except CompileError as exc:
                     note = Note("in the module imported here", item.span)
                     errors.extend(replace(d, notes=d.notes + (note,)) for d in exc.diagnostics)
+                    continue
+                except InputError as exc:  # unreadable: placed at the import, not unlocated
+                    errors.append(error(exc.diagnostics[0].message, item.span))
                     continue
                 stack.append((child, target, iter(child.items)))
                 break

@@ -15,6 +15,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedTok
 
 from . import syntax as S
 from .diagnostics import CompileError, Note, SourceMap, Span, error
+from .types import INT_MAX
 
 GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
 
@@ -34,6 +35,7 @@ class _Build(Transformer_NonRecursive):
     def __init__(self):
         super().__init__()
         self.file = "<input>"
+        self.errors: list = []  # located problems found while building (too-large literals)
 
     def _s(self, meta) -> Span:
         return _span(self.file, meta)
@@ -43,7 +45,16 @@ class _Build(Transformer_NonRecursive):
         return S.Num(float(ch[0]), False, self._s(meta))
 
     def int_lit(self, meta, ch):
-        return S.Num(int(ch[0]), True, self._s(meta))
+        digits = str(ch[0]).lstrip("0") or "0"
+        # Check the length first: int() refuses strings of over 4,300 digits.
+        if len(digits) > 19 or int(digits) > INT_MAX:
+            short = digits if len(digits) <= 30 else f"{digits[:12]}...({len(digits)} digits)"
+            self.errors.append(error(
+                f"integer literal {short} is too large: compile-time ints are 64-bit (at most "
+                f"{INT_MAX}); write a float instead, e.g. {digits[0]}.{digits[1:4] or '0'}e"
+                f"{len(digits) - 1}", self._s(meta)))
+            return S.Num(0, True, self._s(meta))
+        return S.Num(int(digits), True, self._s(meta))
 
     def bool_lit(self, meta, ch):
         return S.BoolLit(ch[0] == "true", self._s(meta))
@@ -155,20 +166,34 @@ def _parser() -> tuple[Lark, _Build]:
 
 
 def parse(text: str, file: str = "<input>", sources: SourceMap | None = None) -> S.Module:
-    """Parse one .shd file. Raises CompileError (with the source attached) on a syntax error."""
+    """Parse one .shd file. Raises CompileError (with the source attached) on a syntax error.
+
+    CRLF and lone CR line ends count as LF, so that lines are numbered the same in every
+    editor and in the source lines that diagnostics quote."""
+    text = normalize_newlines(text)
     sources = sources or SourceMap()
     sources.add(file, text)
     if "\x00" in text:
-        line = text[: text.index("\x00")].count("\n") + 1
-        span = Span(file, line, 1, line, 2)
+        at = text.index("\x00")
+        line = text.count("\n", 0, at) + 1
+        col = at - (text.rfind("\n", 0, at) + 1) + 1
+        span = Span(file, line, col, line, col + 1)
         raise CompileError([error("file contains a NUL byte: is this a binary file?", span)], sources)
     inline, builder = _parser()
     builder.file = file
+    builder.errors = []
     try:
         tree = inline.parse(text)
     except UnexpectedInput as exc:
         raise CompileError([_friendly(exc, text, file, inline)], sources) from None
-    return builder.transform(tree)
+    module = builder.transform(tree)
+    if builder.errors:
+        raise CompileError(builder.errors, sources)
+    return module
+
+
+def normalize_newlines(text: str) -> str:
+    return text.replace("\r\n", "\n").replace("\r", "\n")
 
 
 # ---- friendly syntax errors ----------------------------------------------------------------
@@ -274,7 +299,9 @@ def _friendly(exc: UnexpectedInput, text: str, file: str, lexer: Lark):
     before = toks[-2] if len(toks) > 1 else None
     depth = sum(t.type == "LBRACE" for t in toks) - sum(t.type == "RBRACE" for t in toks)
     if tok.type == "$END":
-        lines = text.splitlines() or [""]
+        lines = text.split("\n")
+        if len(lines) > 1 and lines[-1] == "":
+            lines.pop()  # the end of the last line, not the empty line after its '\n'
         line, col = len(lines), len(lines[-1]) + 1
         span = Span(file, line, col, line, col + 1)
         if depth > 0:

@@ -37,3 +37,12 @@ def vec_of(lanes: int) -> Type:
 def is_floaty(t: Type) -> bool:
     """float or a float vector: the types arithmetic builtins accept."""
     return t == FLOAT or t.is_vector
+
+
+# Compile-time ints are 64-bit, like C's int64_t: a literal or a result outside this range is
+# a located error, not an ever-growing Python int (nor one that float() cannot convert).
+INT_MIN, INT_MAX = -(2**63), 2**63 - 1
+
+
+def int_fits(k: int) -> bool:
+    return INT_MIN <= k <= INT_MAX
