@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 from . import syntax as S
 from .builtins import BUILTINS, select_values
 from .diagnostics import Note, Span
-from .types import BOOL, BY_NAME, FLOAT, INT, Type, is_floaty, vec_of
+from .types import BOOL, BY_NAME, FLOAT, INT, Type, int_fits, is_floaty, vec_of
 from .values import ERR, Value, as_float, int_value, is_constant, lanewise
 
 if TYPE_CHECKING:
@@ -48,9 +48,13 @@ class ExprChecker:
         self.b = checker.b
 
     def eval(self, root: S.Expr, frame: "Frame") -> Value:
+        if self.c.out_of_steps:
+            return ERR
         out: list[Value] = []
         stack: list[tuple[S.Expr, bool]] = [(root, False)]
+        nodes = 0
         while stack:
+            nodes += 1
             e, expanded = stack.pop()
             kids = S.children(e)
             if kids and not expanded:
@@ -63,7 +67,9 @@ class ExprChecker:
                 out.append(ERR)
             else:
                 out.append(self.combine(e, args, frame))
-        return out[0]
+        # One step a node (nodes counts each twice: on the way down and up). Inlined calls
+        # count their own statements as they run.
+        return out[0] if self.c.step(nodes // 2 + 1, root.span) else ERR
 
     def err(self, msg: str, span: Span | None, *notes: Note, value_dependent=False) -> Value:
         return self.c.error(msg, span, *notes, value_dependent=value_dependent)
@@ -102,7 +108,9 @@ class ExprChecker:
                 return self.err(f"'!' needs a bool operand, got {v.type}", e.span)
             return Value(BOOL, (self.b.apply("not", v.lanes, e.span),))
         if v.type == INT:
-            return int_value(-v.int_value if e.op == "-" else v.int_value)
+            if e.op == "+":
+                return v
+            return self.int_result(-v.int_value, f"-({v.int_value})", e.span)
         if not is_floaty(v.type):
             return self.err(f"unary '{e.op}' needs a number or vector, got {v.type}", e.span)
         return v if e.op == "+" else lanewise(self.b, "neg", [v], v.type, e.span)
@@ -148,15 +156,22 @@ class ExprChecker:
     def int_binary(self, e: S.Binary, x: int, y: int) -> Value:
         op = e.op
         if op in ("+", "-", "*"):
-            return int_value(x + y if op == "+" else x - y if op == "-" else x * y)
+            r = x + y if op == "+" else x - y if op == "-" else x * y
+            return self.int_result(r, f"{x} {op} {y}", e.span)
         if op == "/":
             if y == 0:
                 return self.err("integer division by zero", e.span, value_dependent=True)
             q = abs(x) // abs(y)
-            return int_value(q if (x >= 0) == (y >= 0) else -q)
+            return self.int_result(q if (x >= 0) == (y >= 0) else -q, f"{x} / {y}", e.span)
         result = {"<": x < y, "<=": x <= y, ">": x > y, ">=": x >= y, "==": x == y,
                   "!=": x != y}[op]
         return Value(BOOL, (self.b.const(result, "b", e.span),))
+
+    def int_result(self, r: int, what: str, span: Span) -> Value:
+        if not int_fits(r):
+            return self.err(f"integer overflow: {what} is outside the 64-bit range of "
+                            "compile-time ints", span, value_dependent=True)
+        return int_value(r)
 
     # ---- calls and constructors ------------------------------------------------------------
     def call(self, e: S.Call, args: list[Value]) -> Value:
@@ -190,6 +205,9 @@ class ExprChecker:
                 if not math.isfinite(x):
                     return self.err(f"int(...) of a non-finite value ({x})", span,
                                     value_dependent=True)
+                if not int_fits(int(x)):
+                    return self.err(f"int(...) of {x!r} is outside the 64-bit range of "
+                                    "compile-time ints", span, value_dependent=True)
                 return int_value(int(x))
             return self.err("int(...) needs a compile-time constant float or bool; ints exist "
                             "only at compile time", span)

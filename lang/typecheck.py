@@ -26,7 +26,16 @@ from .types import BOOL, BY_NAME, ERROR, INT, VOID, Type, vec_of
 from .values import ERR, Value, as_float, int_value, is_constant, select_value
 
 MAX_UNROLL = 10_000  # iterations of one loop
-MAX_CALL_DEPTH = 200
+# Blocks, if/for statements and inlined calls inside each other. Statements and inlining are
+# checked recursively (about 9 Python frames a level at worst), so this also keeps the
+# checker far from Python's recursion limit.
+MAX_NESTING = 64
+# Statements run plus expression nodes checked (an inlined call counts CALL_STEPS more), over
+# the whole program. Loops are unrolled and calls inlined, so a short program can ask for any
+# amount of work (nested loops, functions that call the next one twice); this bounds the
+# time (about 2 s of CPU here) and the DAG's size. The largest test program takes 70,000.
+MAX_STEPS = 300_000
+CALL_STEPS = 4
 _COMPOUND = {"+=": "+", "-=": "-", "*=": "*", "/=": "/"}
 
 
@@ -69,6 +78,27 @@ class Checker:
         self.true = self.b.const(True, "b")
         self.speculative = 0  # > 0 while checking code that is never built
         self.cycles: set[frozenset] = set()
+        self.nesting = 0  # blocks, if/for statements and inlined calls around the current one
+        self.too_deep_reported = False
+        self.steps = 0
+        self.out_of_steps = False  # MAX_STEPS was reached: stop checking, one error said why
+        self.expanding: list[tuple[str, Span]] = []  # loops being unrolled, calls inlined
+
+    def step(self, n: int, span: Span) -> bool:
+        """Count n steps of work. Once MAX_STEPS is passed, report it (once) and say False."""
+        if self.out_of_steps:
+            return False
+        self.steps += n
+        if self.steps <= MAX_STEPS:
+            return True
+        self.out_of_steps = True
+        kind, where = self.expanding[0] if self.expanding else ("", span)
+        what = {"loop": "unrolling this loop", "call": "inlining this call"}.get(kind, "here")
+        notes = [Note("inside it, " + ("this loop" if k == "loop" else "this call"), s)
+                 for k, s in self.expanding[1:4]]
+        self.error(f"program too large: unrolling its loops and inlining its calls takes more "
+                   f"than {MAX_STEPS:,} steps; the limit was reached {what}", where, *notes)
+        return False
 
     # ---- diagnostics -----------------------------------------------------------------------
     def error(self, message: str, span: Span | None, *notes: Note,
@@ -167,25 +197,45 @@ class Checker:
             return self.error(f"recursive call to '{fn.name}' ({chain}): functions are "
                               "inlined, so recursion is not supported", span,
                               Note(f"'{fn.name}' is defined here", fn.name_span))
-        if len(self.call_stack) >= MAX_CALL_DEPTH:
-            return self.error(f"calls nested more than {MAX_CALL_DEPTH} deep", span)
+        if not self.step(CALL_STEPS, span):
+            return ERR
+        if self.nesting >= MAX_NESTING:
+            return self.too_deep(span)
         if len(args) != len(fn.params):
             return self.error(f"'{fn.name}' takes {len(fn.params)} argument"
                               f"{'' if len(fn.params) == 1 else 's'}, got {len(args)}", span,
                               Note(f"'{fn.name}' is defined here", fn.name_span))
         if any(a.is_error for a in args):
             return ERR
-        return self.inline(fn, self.bind_params(fn, args, spans))
+        return self.inline(fn, self.bind_params(fn, args, spans), span)
 
-    def inline(self, fn: S.Function, scope: dict[str, Var]) -> Value:
+    def too_deep(self, span: Span, frame: Frame | None = None) -> Value:
+        """Report nesting past MAX_NESTING; the function (`frame`) counts as returned, so no
+        follow-on "not every path returns" error."""
+        if frame is not None:
+            frame.ret, frame.ret_cond = ERR, self.true
+        if self.too_deep_reported:  # once: every function checked on its own would repeat it
+            return ERR
+        self.too_deep_reported = True
+        return self.error(f"nested too deeply: more than {MAX_NESTING} levels of blocks, "
+                          "if/for statements and inlined function calls", span)
+
+    def inline(self, fn: S.Function, scope: dict[str, Var], span: Span) -> Value:
         ret_type = self.resolve_type(fn.ret, f"function '{fn.name}'")
         frame = Frame(fn, ret_type, [scope], None, self.b.const(False, "b"))
+        inlined = bool(self.call_stack)  # not a function checked on its own
+        if inlined:
+            self.expanding.append(("call", span))
         self.call_stack.append(fn.name)
+        self.nesting += 1
         try:
             self.exec_block(fn.body, frame, new_scope=False)
         finally:
+            self.nesting -= 1
             self.call_stack.pop()
-        if ret_type == ERROR:
+            if inlined:
+                self.expanding.pop()
+        if ret_type == ERROR or self.out_of_steps:
             return ERR
         if frame.ret_cond != self.true:
             self.error(f"not every path through '{fn.name}' returns a value", fn.name_span)
@@ -208,19 +258,29 @@ class Checker:
             frame.scopes.pop()
 
     def exec_stmt(self, stmt: S.Stmt, frame: Frame) -> None:
+        if not self.step(1, stmt.span):
+            return
         match stmt:
-            case S.Block():
-                self.exec_block(stmt, frame)
             case S.VarDecl():
                 self.exec_decl(stmt, frame)
             case S.Assign():
                 self.exec_assign(stmt, frame)
-            case S.If():
-                self.exec_if(stmt, frame)
-            case S.For():
-                self.exec_for(stmt, frame)
             case S.Return():
                 self.exec_return(stmt, frame)
+            case _ if self.nesting >= MAX_NESTING:
+                self.too_deep(stmt.span, frame)
+            case _:
+                self.nesting += 1
+                try:
+                    match stmt:
+                        case S.Block():
+                            self.exec_block(stmt, frame)
+                        case S.If():
+                            self.exec_if(stmt, frame)
+                        case S.For():
+                            self.exec_for(stmt, frame)
+                finally:
+                    self.nesting -= 1
 
     def exec_decl(self, d: S.VarDecl, frame: Frame) -> None:
         t = self.resolve_type(d.type, f"variable '{d.name}'")
@@ -402,7 +462,17 @@ class Checker:
                        "unrolled)", s.start.span)
             return
         frame.scopes.append({s.var: Var(t, start, "ok", False, s.var_type.span)})
+        self.expanding.append(("loop", s.span))
+        try:
+            self.unroll(s, frame)
+        finally:
+            self.expanding.pop()
+            frame.scopes.pop()
+
+    def unroll(self, s: S.For, frame: Frame) -> None:
         for count in range(MAX_UNROLL + 1):
+            if self.out_of_steps:
+                break
             cond = self.exprs.eval(s.cond, frame)
             if cond.is_error:
                 break
@@ -425,7 +495,6 @@ class Checker:
             if frame.ret_cond == self.true:
                 break
             self.exec_assign(s.update, frame)
-        frame.scopes.pop()
 
     def exec_return(self, r: S.Return, frame: Frame) -> None:
         if frame.fn is None:
@@ -465,6 +534,8 @@ def build_dag(modules: list[S.Module], entry: str | None, sources: SourceMap) ->
     ck = Checker(sources)
     ck.declare(modules)
     for fn in ck.functions.values():
+        if ck.out_of_steps:
+            break
         if fn.name != entry:
             values, _ = ck.placeholders(fn, f"#{fn.name}.")
             call = lambda f, fn=fn, values=values: ck.call_function(  # noqa: E731
@@ -481,7 +552,7 @@ def build_dag(modules: list[S.Module], entry: str | None, sources: SourceMap) ->
         first = modules[-1].file if modules else "<input>"
         ck.error(f"no entry function '{entry}'", Span(first, 1, 1, 1, 2),
                  Note(f"functions defined: {names}"), *suggest(entry, ck.functions))
-    elif fn is not None:
+    elif fn is not None and not ck.out_of_steps:
         for p in fn.params:
             if p.type.name == "int":
                 ck.error(f"entry parameter '{p.name}' cannot be int: ints exist only at "
