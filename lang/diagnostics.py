@@ -46,7 +46,12 @@ class Diagnostic:
         return "\n".join(out)
 
 
+MAX_MESSAGE = 400  # characters: a message quoting a 100,000-character name is cut short
+
+
 def _header(span: Span | None, kind: str, message: str) -> str:
+    if len(message) > MAX_MESSAGE:
+        message = f"{message[:MAX_MESSAGE - 100]}...{message[-60:]} ({len(message)} characters)"
     return f"{span}: {kind}: {message}" if span else f"shd: {kind}: {message}"
 
 

@@ -24,8 +24,14 @@ _COMPARE = {"<": "lt", "<=": "le", ">": "gt", ">=": "ge"}
 _SWIZZLE_SETS = ("xyzw", "rgba", "stpq")
 
 
+MAX_SUGGEST_LEN = 64  # difflib's cost grows with the product of the lengths
+
+
 def suggest(name: str, candidates) -> tuple[Note, ...]:
-    close = difflib.get_close_matches(name, list(candidates), n=1)
+    if len(name) > MAX_SUGGEST_LEN:
+        return ()
+    close = difflib.get_close_matches(
+        name, [c for c in candidates if len(c) <= MAX_SUGGEST_LEN], n=1)
     return (Note(f"did you mean '{close[0]}'?"),) if close else ()
 
 
@@ -184,9 +190,11 @@ class ExprChecker:
         handler = BUILTINS.get(e.callee)
         if handler is not None:
             return handler(self.c, args, spans, e.span)
+        message = f"undefined function '{e.callee}'"
+        if self.c.reported(message, e.callee_span):  # an unrolled loop asks again and again
+            return ERR
         known = list(BUILTINS) + list(self.c.functions)
-        return self.err(f"undefined function '{e.callee}'", e.callee_span,
-                        *suggest(e.callee, known))
+        return self.err(message, e.callee_span, *suggest(e.callee, known))
 
     def construct(self, t: Type, args: list[Value], spans: list[Span], span: Span) -> Value:
         b = self.b

@@ -113,6 +113,10 @@ class Checker:
             self.diagnostics.append(Diagnostic(message, span, tuple(notes)))
         return ERR
 
+    def reported(self, message: str, span: Span | None) -> bool:
+        """Whether this error was recorded already (so its notes need not be worked out)."""
+        return (message, span) in self._seen
+
     def check_speculatively(self, frame: Frame, run) -> None:
         """Type-check code that will not be built, on a throwaway copy of `frame`."""
         self.speculative += 1
@@ -311,8 +315,11 @@ class Checker:
         if var is None:
             if name in self.functions or name in BUILTINS:
                 return self.error(f"'{name}' is a function; call it with {name}(...)", span)
+            message = f"undefined name '{name}'"
+            if self.reported(message, span):  # an unrolled loop asks again and again
+                return ERR
             known = [n for s in frame.scopes for n in s] + list(self.consts)
-            return self.error(f"undefined name '{name}'", span, *suggest(name, known))
+            return self.error(message, span, *suggest(name, known))
         if var.state == "uninit":
             return self.error(f"'{name}' is used before it is assigned", span,
                               Note("declared here", var.span))

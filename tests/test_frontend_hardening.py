@@ -50,6 +50,18 @@ def test_a_long_line_is_quoted_as_a_window_around_the_caret():
     assert quoted[caret.index("^")] == "y"
 
 
+def test_a_very_long_name_gets_no_suggestion_and_a_short_message():
+    from shd_lang.exprs import suggest
+
+    long = "a" * 100_000
+    assert suggest(long, [long[:-1]]) == () and suggest("valeu", ["value", long]) != ()
+    exc = errors_of("float main(float x) {\n  for (int i = 0; i < 1000; i++) { x += " + long
+                    + "; }\n  return x;\n}\n")
+    assert len(exc.diagnostics) == 1  # once, not once per iteration
+    header = exc.render().split("\n")[0]
+    assert header.startswith("t.shd:2:41: error: undefined name 'aaa") and len(header) < 500
+
+
 def test_a_flood_of_errors_is_cut_short_when_shown_but_all_are_kept():
     exc = errors_of("float main(float x) {\n" + "  q = 1.0;\n" * 150 + "  return x;\n}\n")
     assert len(exc.diagnostics) == 150
