@@ -279,8 +279,8 @@ class _Emitter:
         prefix = f"{g}_b"
         point = self.name(node.args[-1])
         lines = []
-        for k in range(len(body.outputs)):
-            lines.append(f"double {g}_sum{k} = 0.0, {g}_sq{k} = 0.0;")
+        for k in range(len(body.outputs)):  # sums about the first sample c (shd_lang.interp.mc_moments)
+            lines.append(f"double {g}_sum{k} = 0.0, {g}_sq{k} = 0.0, {g}_c{k} = 0.0;")
         sampled = []
         k = 0
         for j, flag in enumerate(flags):
@@ -309,12 +309,14 @@ class _Emitter:
             lines.append(f"  const double {name} = {self.expr(bnode, args)};")
         for k, o in enumerate(body.outputs):
             val = self.name(o, prefix, bindex)
-            lines.append(f"  {g}_sum{k} += {val}; {g}_sq{k} += {val} * {val};")
+            lines.append(f"  if (s == 0) {g}_c{k} = isfinite({val}) ? {val} : 0.0;")
+            lines.append(f"  {{ const double d = {val} - {g}_c{k}; {g}_sum{k} += d; {g}_sq{k} += d * d; }}")
         lines.append("}")
         for k in range(len(body.outputs)):
-            lines.append(f"const double {g}_mean{k} = {g}_sum{k} / {samples}.0;")
-            lines.append(f"const double {g}_var{k} = shd_max({g}_sq{k} / {samples}.0 - "
-                         f"{g}_mean{k} * {g}_mean{k}, 0.0);")
+            lines.append(f"const double {g}_md{k} = {g}_sum{k} / {samples}.0;")
+            lines.append(f"const double {g}_mean{k} = {g}_c{k} + {g}_md{k};")
+            lines.append(f"const double {g}_var{k} = shd_mc_var({g}_sq{k} / {samples}.0 - "
+                         f"{g}_md{k} * {g}_md{k}, {g}_mean{k});")
         return lines
 
 

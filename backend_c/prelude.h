@@ -32,6 +32,15 @@ static inline double shd_smoothstep(double e0, double e1, double x) {
     return t * t * (3.0 - 2.0 * t);
 }
 
+/* A Monte-Carlo group's sample variance from sums about its first sample (v = E[d^2] -
+ * E[d]^2): clamped at 0; an infinite spread (inf - inf) is inf, unless the mean is NaN too.
+ * The same as shd_lang.interp.mc_moments. */
+static inline double shd_mc_var(double v, double mean) {
+    if (v >= 0.0) return v;
+    if (v < 0.0) return 0.0;
+    return isnan(mean) ? v : INFINITY;
+}
+
 /* Counter-based normals for Monte-Carlo groups: the same stream as lang/rng.py. */
 static inline uint64_t shd_mix64(uint64_t z) {
     z = (z ^ (z >> 30)) * UINT64_C(0xBF58476D1CE4E5B9);

@@ -100,10 +100,28 @@ def _run_mc(dag: Dag, node, args: list, n: int):
     means, variances = [], []
     for o in body.outputs:
         v = np.broadcast_to(vals[o], (n * samples,)).reshape(n, samples)
-        m = v.mean(axis=1)
+        m, var = mc_moments(v)
         means.append(m)
-        variances.append(np.maximum((v * v).mean(axis=1) - m * m, 0.0))
+        variances.append(var)
     return means, variances
+
+
+def mc_moments(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sample mean and variance per row, computed about the row's first sample (if finite):
+    E = c + mean(d), Var = mean(d^2) - mean(d)^2 with d = v - c, so that values near the
+    double range do not overflow in v^2 and large means do not cancel (the C backend's
+    shd_mc_var does the same). Var is clamped at 0; inf - inf (an infinite spread) is inf,
+    unless the mean is NaN too."""
+    with np.errstate(all="ignore"):
+        c = v[:, 0]
+        c = np.where(np.isfinite(c), c, 0.0)
+        d = v - c[:, None]
+        md = d.mean(axis=1)
+        m = c + md
+        raw = (d * d).mean(axis=1) - md * md
+        var = np.where(raw >= 0.0, raw, np.where(np.isnan(raw) & ~np.isnan(m), np.inf,
+                                                 np.where(np.isnan(raw), raw, 0.0)))
+    return m, var
 
 
 def evaluate(dag: Dag, inputs: Mapping[str, object], n: int | None = None) -> np.ndarray:

@@ -13,7 +13,7 @@ SHD_EXPORT int shd_eval(int64_t n, const double *restrict varying, const double 
 #line 1 "mc_fract.shd"
     const double n0 = varying[(int64_t)0 * n + i];
     const double n2 = (double)(point0 + i);
-    double n3_sum0 = 0.0, n3_sq0 = 0.0;
+    double n3_sum0 = 0.0, n3_sq0 = 0.0, n3_c0 = 0.0;
     const double n3_sd0 = sqrt(shd_max(0x1.0000000000000p-2, 0.0));
     for (int64_t s = 0; s < 4; ++s) {
       const double n3_in0 = n0 + n3_sd0 * shd_normal(UINT64_C(8483433190333452267), (uint64_t)n2, (uint64_t)s, (uint64_t)4);
@@ -21,10 +21,12 @@ SHD_EXPORT int shd_eval(int64_t n, const double *restrict varying, const double 
       const double n3_b2 = (n3_b0 * 0x1.0000000000000p+2);
       const double n3_b3 = shd_fract(n3_b2);
       const double n3_b4 = (n3_b3 * n3_b0);
-      n3_sum0 += n3_b4; n3_sq0 += n3_b4 * n3_b4;
+      if (s == 0) n3_c0 = isfinite(n3_b4) ? n3_b4 : 0.0;
+      { const double d = n3_b4 - n3_c0; n3_sum0 += d; n3_sq0 += d * d; }
     }
-    const double n3_mean0 = n3_sum0 / 4.0;
-    const double n3_var0 = shd_max(n3_sq0 / 4.0 - n3_mean0 * n3_mean0, 0.0);
+    const double n3_md0 = n3_sum0 / 4.0;
+    const double n3_mean0 = n3_c0 + n3_md0;
+    const double n3_var0 = shd_mc_var(n3_sq0 / 4.0 - n3_md0 * n3_md0, n3_mean0);
     const double n4 = n3_mean0;
     const double n5 = n3_var0;
       out[(int64_t)0 * n + i] = n4;
