@@ -137,12 +137,15 @@ def _make(kernel: str):
     @rule(kernel, "mod")
     def mod_(ctx: NodeCtx) -> Stat:
         """mod(x, c) = c fract(x/c); a random divisor is frozen at its mean."""
+        from .gaussian_piecewise import same_ratio, zero_divisor_limit
+
         x, c = ctx.args
         safe = where(c.mean.ap("ne", 0.0), c.mean, 1.0)
         st = periodic_kernel("fract", x.mean / safe, x.sigma / safe.ap("abs"), kernel)
         nonzero = c.mean.ap("ne", 0.0)
-        return Stat(where(nonzero, safe * st.mean, x.mean.ap("mod", c.mean)),
-                    where(nonzero, safe * safe * st.var, 0.0))
+        return same_ratio(ctx, nonzero, zero_divisor_limit(c, nonzero, Stat(
+            where(nonzero, safe * st.mean, x.mean.ap("mod", c.mean)),
+            where(nonzero, safe * (safe * st.var), 0.0))))
 
     return powers, logs, pow_, quadrature, periodic, mod_
 
@@ -321,23 +324,32 @@ def kernel_moments(kernel: str, s0: F, s1: F, kmax: int) -> list[F]:
 LOCAL_PIECES = (-2, -1, 0, 1, 2)
 
 
-def local_periodic(centre: F, h: F, kernel: str, is_floor: bool) -> tuple[F, F]:
+def local_periodic(centre: F, h: F, kernel: str, is_floor: bool, exact=None) -> tuple[F, F]:
     """Kernel moments of fract (or floor) around a centre within about [-1, 2), half-width
     h <= 1, by the local form of SMOOTHING.md §2.2: per unit piece, exact polynomial kernel
-    moments in s = (x - centre)/h, with no 1/h^2 anywhere (exact down to sigma = 1e-200)."""
+    moments in s = (x - centre)/h, with no 1/h^2 anywhere (exact down to sigma = 1e-200).
+    exact = (mu, n0): the centre is mu - n0, and the breakpoints' offsets from it are taken
+    as (n0 + n) - mu, so that a tiny negative mu (whose reduced centre rounds to 1) keeps its
+    distance to the breakpoint at 0."""
     pieces = []
     inv = 1.0 / h
+    if exact is None:
+        off = {n: float(n) - centre for n in range(LOCAL_PIECES[0], LOCAL_PIECES[-1] + 2)}
+    else:
+        mu, n0 = exact
+        off = {n: (n0 + float(n)) - mu for n in range(LOCAL_PIECES[0], LOCAL_PIECES[-1] + 2)}
     for n in LOCAL_PIECES:
-        s0 = fmax(fmin((float(n) - centre) * inv, 1.0), -1.0)
-        s1 = fmax(fmin((float(n + 1) - centre) * inv, 1.0), -1.0)
+        s0 = fmax(fmin(off[n] * inv, 1.0), -1.0)
+        s1 = fmax(fmin(off[n + 1] * inv, 1.0), -1.0)
         pieces.append((n, kernel_moments(kernel, s0, s1, 2)))
     if is_floor:  # f = n on the piece
         mean = sum_terms([j[0] * float(n) for n, j in pieces])
         var = sum_terms([j[0] * ((float(n) - mean) * (float(n) - mean)) for n, j in pieces])
         return mean, var
-    mean = sum_terms([(centre - float(n)) * j[0] + h * j[1] for n, j in pieces])
-    var = sum_terms([(centre - float(n) - mean) * (centre - float(n) - mean) * j[0]
-                     + 2.0 * (centre - float(n) - mean) * h * j[1] + h * h * j[2]
+    # fract = x - n on piece n: -off[n] + h s in kernel coordinates
+    mean = sum_terms([(-off[n]) * j[0] + h * j[1] for n, j in pieces])
+    var = sum_terms([(-off[n] - mean) * (-off[n] - mean) * j[0]
+                     + 2.0 * (-off[n] - mean) * h * j[1] + h * h * j[2]
                      for n, j in pieces])
     return mean, var
 
@@ -349,11 +361,20 @@ def sum_terms(terms: list[F]) -> F:
     return total
 
 
+HUGE_KERNEL = 2.0 ** 52  # half-widths past this cover > 2^52 periods: the periodic limit
+
+
 def periodic_kernel(op: str, mu: F, sigma: F, kernel: str) -> Stat:
+    """Box or tent moments of fract, floor or ceil: the local form of SMOOTHING.md §2.2 for
+    half-widths up to 1, the antiderivatives of the reduced argument above. Degrades
+    deliberately at the ends of the double range: a half-width below 1e-300 (1/h would
+    overflow) is a point, the plain value with Var 0; past 2^52 the kernel covers so many
+    periods that fract has its limit moments 1/2 and 1/12 (floor: mu - 1/2 and the kernel's
+    variance plus 1/12), which the antiderivatives (~h^2) cannot give once h^2 overflows."""
     n0 = mu.ap("floor")
     m = mu - n0  # reduced: the antiderivatives grow like |x|^3
-    s = Stat(m, sigma * sigma)
-    h = half_width(kernel, s, None)
+    # from sigma directly: sigma^2 may overflow or underflow where h does not
+    h = (SQRT3 if kernel == "box" else SQRT6) * sigma
     is_floor = op in ("floor", "ceil")
     if kernel == "box":
         f1, g1 = (_floor_f1, _floor_g1) if is_floor else (_fract_f1, _fract_g1)
@@ -364,11 +385,19 @@ def periodic_kernel(op: str, mu: F, sigma: F, kernel: str) -> Stat:
         f2, f2sq = (_floor_f2, _floor2_f2) if is_floor else (_fract_f2, _fract2_f2)
         e, var = tent_moments_between(m - h, m + h, f2, f2sq)
     small = h <= 1.0
-    safe_h = where(small, h, 1.0)
-    e_local, var_local = local_periodic(m, safe_h, kernel, is_floor)
+    point = h < 1e-300
+    safe_h = where(small.ap("and", point.ap("not")), h, 1.0)
+    e_local, var_local = local_periodic(m, safe_h, kernel, is_floor, exact=(mu, n0))
     e, var = where(small, e_local, e), where(small, fmax(var_local, 0.0), var)
+    huge = h > HUGE_KERNEL
     if is_floor:
+        spread = h * h * (1.0 / 3.0 if kernel == "box" else 1.0 / 6.0) + 1.0 / 12.0
+        e = where(huge, m - 0.5, where(point, m.ap("floor"), e))
+        var = where(huge, spread, where(point, 0.0, var))
         e = e + n0 + (1.0 if op == "ceil" else 0.0)
+    else:
+        e = where(huge, 0.5, where(point, m - m.ap("floor"), e))
+        var = where(huge, 1.0 / 12.0, where(point, 0.0, var))
     return Stat(e, var)
 
 
@@ -387,7 +416,7 @@ def truncated_fract(mu: F, sigma: F) -> Stat:
     width = 2.0 * w
     a, b = m - w, m + w
     fa, fb = a.ap("floor"), b.ap("floor")
-    plain = periodic_kernel("fract", m, sigma, "tent")
+    plain = periodic_kernel("fract", mu, sigma, "tent")  # unreduced: it reduces exactly
     plain = (plain.mean, plain.var)
     p = (fb - a) / width
     alpha = fmax(fmin((width - T1) / (T2 - T1), 1.0), 0.0)
@@ -414,9 +443,12 @@ def truncated_fract_rule(ctx: NodeCtx) -> Stat:
 @rule("truncated", "mod")
 def truncated_mod_rule(ctx: NodeCtx) -> Stat:
     """mod(x, c) = c fract(x/c) through the truncated tent; a random c is frozen at its mean."""
+    from .gaussian_piecewise import same_ratio, zero_divisor_limit
+
     x, c = ctx.args
     safe = where(c.mean.ap("ne", 0.0), c.mean, 1.0)
     st = truncated_fract(x.mean / safe, x.sigma / safe.ap("abs"))
     nonzero = c.mean.ap("ne", 0.0)
-    return Stat(where(nonzero, safe * st.mean, x.mean.ap("mod", c.mean)),
-                where(nonzero, safe * safe * st.var, 0.0))
+    return same_ratio(ctx, nonzero, zero_divisor_limit(c, nonzero, Stat(
+        where(nonzero, safe * st.mean, x.mean.ap("mod", c.mean)),
+        where(nonzero, safe * (safe * st.var), 0.0))))

@@ -5,7 +5,10 @@ sampled; the same node on both sides is exactly rho = 1). Formulas: SMOOTHING.md
 """
 from __future__ import annotations
 
+import math
+
 from ..frag import F, Phi, cos, exp, expm1, fmax, phi, sin, sqrt, where
+from ..frag import mul as fmul
 from .registry import RHO, rule
 from .stat import NodeCtx, Stat
 
@@ -23,15 +26,17 @@ def product(a: Stat, c: Stat, cov) -> Stat:
     Var = mu_a^2 v_b + mu_b^2 v_a + 2 mu_a mu_b c + v_a v_b + c^2."""
     ma, mb = a.mean, c.mean
     mean = ma * mb if _is_zero(cov) else ma * mb + cov
+    # m (m v), not m^2 v: a mean near the double range times a variance of 0 must be 0,
+    # and m^2 = inf times 0 is NaN
     terms = []
     if c.random:
-        terms.append(ma * ma * c.var)
+        terms.append(ma * (ma * c.var))
     if a.random:
-        terms.append(mb * mb * a.var)
+        terms.append(mb * (mb * a.var))
     if a.random and c.random:
         terms.append(a.var * c.var)
     if not _is_zero(cov):
-        terms += [2.0 * ma * mb * cov, cov * cov]
+        terms += [2.0 * ma * (mb * cov), cov * cov]
     var = terms[0]
     for t in terms[1:]:
         var = var + t
@@ -117,11 +122,12 @@ def reciprocal(ctx: NodeCtx, s: Stat, kernel: str = "box") -> Stat:
 def _division(kernel: str):
     def div(ctx: NodeCtx) -> Stat:
         a, c = ctx.args
-        if not c.random:
-            return Stat(a.mean / c.mean, a.v / (c.mean * c.mean))
+        if not c.random:  # (v / b) / b: b^2 may underflow to 0 while v / b^2 is finite
+            return Stat(a.mean / c.mean, (a.v / c.mean) / c.mean)
         r = reciprocal(ctx, c, kernel)
-        if not a.random:
-            return Stat(a.mean * r.mean, a.mean * a.mean * r.var)
+        if not a.random:  # 0 / B is 0 wherever B != 0, also where 1/B has no smoothing (inf)
+            zero = a.mean.ap("eq", 0.0)
+            return Stat(where(zero, 0.0, a.mean * r.mean), where(zero, 0.0, a.mean * (a.mean * r.var)))
         cov_ab = ctx.cov(0, 1)
         cov_ar = 0.0 if _is_zero(cov_ab) else -cov_ab * sqrt(r.var) / c.sigma
         return product(a, r, cov_ar)
@@ -189,11 +195,25 @@ def select(ctx: NodeCtx) -> Stat:
     mean = b.mean + p * (a.mean - b.mean)
     gap = a.mean - b.mean
     var = p * a.v + (1.0 - p) * b.v + p * (1.0 - p) * gap * gap
-    one, zero = p >= 1.0, p <= 0.0
     av = a.var if a.random else ctx.const(0.0)
     bv = b.var if b.random else ctx.const(0.0)
+    # A side whose moments are not finite (undefined at its mean: sqrt or log of a mean at or
+    # just past 0 under `x < 0 ? 0 : sqrt(x)`) is dropped for the other: a graceful
+    # degradation, since the mixture cannot know that the side is only taken where it is
+    # defined. (Where the side's true value is infinite, this underestimates.)
+    # (Checked inside the mixing branch only, so that p in {0, 1} still needs one side alone
+    # and the C backend can keep the sides in lazy branches.)
+    bad_a, bad_b = nan_stat(a, av), nan_stat(b, bv)
+    mean = where(bad_a, b.mean, where(bad_b, a.mean, mean))
+    var = where(bad_a, bv, where(bad_b, av, var))
+    one, zero = p >= 1.0, p <= 0.0
     return Stat(where(one, a.mean, where(zero, b.mean, mean)),
                 where(one, av, where(zero, bv, var)))
+
+
+def nan_stat(s: Stat, var: F) -> F:
+    """Whether a side's mean or variance is not finite (NaN or +-inf)."""
+    return (s.mean.ap("abs") < math.inf).ap("and", var < math.inf).ap("not")
 
 
 def clark_max(ctx: NodeCtx, a: Stat, c: Stat, theta: F) -> Stat:
@@ -205,7 +225,9 @@ def clark_max(ctx: NodeCtx, a: Stat, c: Stat, theta: F) -> Stat:
     alpha = (a.mean - c.mean) / where(theta > 0.0, theta, 1.0)
     pa, pb, dens = Phi(alpha), Phi(-alpha), phi(alpha)
     e = ma * pa + mb * pb + theta * dens
-    e2 = (ma * ma + a.v) * pa + (mb * mb + c.v) * pb + (ma + mb) * theta * dens
+    # (m p) m, not m^2 p: the smaller mean's offset can be ~1e300 with probability 0, and
+    # m^2 = inf times 0 is NaN
+    e2 = ((ma * pa) * ma + fmul(a.v, pa)) + ((mb * pb) * mb + fmul(c.v, pb)) + (ma + mb) * theta * dens
     larger_var = where(a_larger, a.v if a.random else ctx.const(0.0),
                        c.v if c.random else ctx.const(0.0))
     # E max(A, B) >= max(mu_a, mu_b) (max is convex): enforcing it keeps a rounding error

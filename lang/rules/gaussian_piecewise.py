@@ -26,7 +26,7 @@ HARMONICS = range(1, 5)
 BIG = 2.0 ** 52  # every double this large is an integer
 
 
-def _fract_near(m: F, sigma: F) -> tuple[F, F, F]:
+def _fract_near(m: F, sigma: F, gap: F) -> tuple[F, F, F]:
     """fract's moments from the two breakpoints around m in [0, 1) alone, for sigma < 1/8.
 
     With t standard normal and X = m + sigma t, the breakpoints -1 and 2 are at least 1 =
@@ -35,9 +35,11 @@ def _fract_near(m: F, sigma: F) -> tuple[F, F, F]:
     E = m + p0 - p1; Var = Var X + Var J + 2 Cov(X, J) = sigma^2 + p0 + p1 - (p0 - p1)^2
     - 2 sigma (phi(A) + phi(B)) (E[t; t < A] = -phi(A), E[t; t >= B] = phi(B)). Every
     term is computed to full relative precision (Phi by erfc), nothing is E2 - E^2, and it
-    takes 2 erfc and 2 exp where the five pieces take 12 of each. D = (phi(A) + phi(B))/sigma."""
-    inv = 1.0 / fmax(sigma, 1e-300)
-    a, b = -m * inv, (1.0 - m) * inv
+    takes 2 erfc and 2 exp where the five pieces take 12 of each. D = (phi(A) + phi(B))/sigma.
+    gap = 1 - m, computed by the caller from the unreduced mean as (floor(mu) + 1) - mu: for a
+    tiny negative mu, m = mu + 1 rounds to 1 and 1 - m would put mu on the jump."""
+    inv = 1.0 / fmax(sigma, 1e-300)  # sigma below 1e-300 is a point (fract_moments)
+    a, b = -m * inv, gap * inv
     p0, p1 = Phi(a), Phi(-b)
     da, db = phi(a), phi(b)
     jump = p0 - p1
@@ -47,8 +49,9 @@ def _fract_near(m: F, sigma: F) -> tuple[F, F, F]:
 
 def fract_moments(mu: F, sigma: F) -> tuple[F, F, F]:
     """E and Var of fract(X), and D = sum_n p_X(n) (for floor), X ~ N(mu, sigma^2)."""
-    m = mu - mu.ap("floor")  # exact reduction, so sin(2 pi k m) keeps its digits
-    e_near, var_near, d_near = _fract_near(m, sigma)
+    n0 = mu.ap("floor")
+    m = mu - n0  # exact reduction, so sin(2 pi k m) keeps its digits
+    e_near, var_near, d_near = _fract_near(m, sigma, (n0 + 1.0) - mu)
     v = sigma * sigma
     inv = 1.0 / sigma
     d_p = 0.0
@@ -68,9 +71,13 @@ def fract_moments(mu: F, sigma: F) -> tuple[F, F, F]:
     var_f = fmax(e2_f - e_f * e_f, 0.0)
     tiny, small = sigma < FRACT_TINY, sigma < FRACT_SWITCH
     huge = mu.ap("abs") >= BIG
-    mean = where(huge, 0.0, where(tiny, e_near, where(small, e_pieces, e_f)))
-    var = where(huge, 0.0, where(tiny, var_near, where(small, var_pieces, var_f)))
-    return mean, var, where(tiny, d_near, where(small, d_pieces, d_f))
+    # sigma below 1e-300 (a ratio sigma / |c| that underflowed, or a deterministic x in
+    # mod(x, c)) is a point: 1 / sigma would overflow and the near-breakpoint form would
+    # treat it as 1e-300
+    point = sigma < 1e-300
+    mean = where(huge, 0.0, where(point, m, where(tiny, e_near, where(small, e_pieces, e_f))))
+    var = where(huge.ap("or", point), 0.0, where(tiny, var_near, where(small, var_pieces, var_f)))
+    return mean, var, where(point, 0.0, where(tiny, d_near, where(small, d_pieces, d_f)))
 
 
 @rule("gaussian", "fract")
@@ -111,13 +118,15 @@ def mod_rule(ctx: NodeCtx) -> Stat:
     safe = where(nonzero, cm, 1.0)
     mean, var, _ = fract_moments(x.mean / safe, x.sigma / safe.ap("abs"))
     plain = x.mean.ap("mod", cm)
-    frozen = Stat(where(nonzero, safe * mean, plain), where(nonzero, safe * safe * var, 0.0))
+    frozen = zero_divisor_limit(
+        c, nonzero, Stat(where(nonzero, safe * mean, plain), where(nonzero, safe * (safe * var), 0.0)))
     if not c.random or not x.random:
         return frozen
     cov = ctx.cov(0, 1)
     va, vb = x.var, c.var
     mu_r = x.mean / safe
-    v_r = fmax((va - 2.0 * mu_r * cov + mu_r * mu_r * vb) / (safe * safe), 1e-300)
+    raw_v_r = (va - 2.0 * mu_r * cov + mu_r * mu_r * vb) / (safe * safe)
+    v_r = fmax(raw_v_r, 1e-300)
     c_br = (cov - mu_r * vb) / safe
     beta = c_br / v_r
     v_b_given_r = fmax(vb - c_br * c_br / v_r, 0.0)
@@ -134,7 +143,30 @@ def mod_rule(ctx: NodeCtx) -> Stat:
     e2, _ = piece_moments(m, sd_r, p2, narrow=False, want_var=False)
     lin = Stat(e1, fmax(e2 - e1 * e1, 0.0))
     use = (sd_r < RATIO_SWITCH).ap("and", nonzero)
-    return Stat(where(use, lin.mean, frozen.mean), where(use, lin.var, frozen.var))
+    # A ratio without variance (mod(x, x), or A and B moving together) is deterministic:
+    # mod = B fract(mu_R) exactly; the pieces would put it on both sides of an integer
+    f_r = m - m.ap("floor")
+    det = (raw_v_r <= 1e-300).ap("and", nonzero)
+    return Stat(where(det, cm * f_r, where(use, lin.mean, frozen.mean)),
+                where(det, vb * (f_r * f_r), where(use, lin.var, frozen.var)))
+
+
+def same_ratio(ctx: NodeCtx, nonzero: F, st: Stat) -> Stat:
+    """mod(x, x) (the same node twice) is 0 (x - x floor(1)); a frozen divisor would put the
+    ratio, exactly 1, on both sides of the jump (E = c / 2, Var ~ c^2 / 4)."""
+    if ctx.node.args[0] != ctx.node.args[1]:
+        return st
+    return Stat(where(nonzero, 0.0, st.mean), where(nonzero, 0.0, st.var))
+
+
+def zero_divisor_limit(c: Stat, nonzero: F, st: Stat) -> Stat:
+    """mod(x, c) for a random divisor whose mean is 0: the moments are those of c U with U
+    uniform on [0, 1) (x / c spans every period as mu_c -> 0): E = mu_c / 2 = 0,
+    Var = E[c^2] / 3 = v_c / 3; the frozen divisor there would be mod(x, 0) = NaN. A
+    deterministic divisor 0 keeps the op's NaN (its true smoothed value does not exist)."""
+    if not c.random:
+        return st
+    return Stat(where(nonzero, st.mean, 0.0), where(nonzero, st.var, c.var * (1.0 / 3.0)))
 
 
 @rule("gaussian", "clamp", params=RHO_PARAM)
@@ -207,11 +239,28 @@ def pow_rule(ctx: NodeCtx) -> Stat:
     from .compact import box_log
 
     lg = box_log(ctx, x, "box", natural=True)
+    from .compact import half_width
     from .gaussian_arith import product
 
     t = product(lg, y, 0.0)
     tv = t.var if isinstance(t.var, F) else ctx.const(0.0)
-    return Stat(exp(t.mean + 0.5 * tv), exp(2.0 * t.mean + tv) * tv.ap("expm1"))
+    # e^(2m + 2v) (-expm1(-v)), not e^(2m + v) expm1(v): an underflow never meets an
+    # overflow (0 * inf) where v is large and m very negative (the exp rule's form)
+    mean = exp(t.mean + 0.5 * tv)
+    var = exp(2.0 * t.mean + 2.0 * tv) * -(-tv).ap("expm1")
+    # Where log x has no smoothing (the base's mean at or below 0, or a base of 0 with a
+    # random exponent) the moments are NaN: degrade to the plain x^y with Var 0, which is
+    # finite for the integer exponents whose true smoothed value exists there.
+    plain = x.mean.ap("pow", y.mean)
+    if x.random and not y.random:
+        # A deterministic exponent: x^y over the box's support [mu - h, mu + h] is at most
+        # the larger end value, which bounds E and Var; the lognormal model of e^(y log x)
+        # is far off where y^2 Var(log x) is large (x^1000 near 0 overflowed to inf).
+        h = half_width("box", x, fmax(x.mean, 0.0))
+        top = fmax((x.mean - h).ap("pow", y.mean), (x.mean + h).ap("pow", y.mean))
+        mean, var = fmin(mean, top), fmin(var, top * top)
+    bad = mean.ap("ne", mean)
+    return Stat(where(bad, plain, mean), where(bad.ap("or", var.ap("ne", var)), 0.0, var))
 
 
 def _int_power(x: Stat, n: int) -> Stat:

@@ -136,11 +136,11 @@ def piece_moments(mu: F, sigma: F, pieces: list, narrow: bool = True,
         use = (b - a < 1.0).ap("or", upper.ap("or", lower))
         narrow.append((use, glo, ghi, coeffs, anchor))
     mean = 0.0
-    for term, nar in zip(terms, narrow):
+    for term, nar, im in zip(terms, narrow, moments):
         if nar is not None:
             is_narrow, lo, hi, coeffs, anchor = nar
             term = where(is_narrow, _gl_piece(mu, sigma, lo, hi, coeffs, anchor, None, gl), term)
-        mean = add(mean, term)
+        mean = add(mean, _if_mass(im[0], term))
     if not want_var:
         return mean, None
     var = 0.0
@@ -150,8 +150,18 @@ def piece_moments(mu: F, sigma: F, pieces: list, narrow: bool = True,
         if nar is not None:
             is_narrow, lo, hi, coeffs, anchor = nar
             term = where(is_narrow, _gl_piece(mu, sigma, lo, hi, coeffs, anchor, mean, gl), term)
-        var = add(var, term)
+        var = add(var, _if_mass(im[0], term))
     return mean, var
+
+
+def _if_mass(mass, term):
+    """A piece's term where it carries probability mass, else 0, as a real branch: far from
+    mu the shifted coefficients (mu - anchor)^j can overflow while the piece's moments
+    underflow to 0, and inf * 0 is NaN (SMOOTHING.md §10). A piece whose mass underflows
+    contributes below 1e-300 times its values."""
+    if not isinstance(mass, F):
+        return term
+    return where(mass > 0.0, term, 0.0)
 
 
 def sum_poly(q: list, im: list):
