@@ -395,3 +395,232 @@ def input_conditioning(ref_fn, mu, sigma):
     de = 2.0 * u * abs(hi.E - lo.E) / (2.0 * d)
     dv = 2.0 * u * abs(hi.Var - lo.Var) / (2.0 * d)
     return (de if math.isfinite(de) else 0.0), (dv if math.isfinite(dv) else 0.0)
+
+
+# ---- vectorised Gauss-Legendre references (the stability sweep, tests/rules/hardcases.py) -----
+# E, centred Var and E2 of f(X) by composite 16-point Gauss-Legendre in z = (x - mu)/sigma,
+# with panels of width <= 1/2 split at every breakpoint (and at any extra panel edges a
+# caller gives to resolve fast transitions, e.g. geometric edges toward a pole). One
+# variable: the values are computed in long double (x87, 64-bit mantissa: mu + sigma z keeps
+# 11 more bits) and summed there, so E2 past the double range is still a finite long double
+# that converts to inf. "Defined" means f is finite at every node with |z| <= ZDOM (8.5
+# standard deviations: the mass beyond is 2e-17, below double precision); nodes beyond that
+# where f is not finite are dropped (their mass is negligible), and a pole within ZDOM
+# (given explicitly: quadrature nodes need not land on it) makes the moments undefined.
+ZDOM = 8.5
+_GL16 = np.polynomial.legendre.leggauss(16)
+_LD = np.longdouble
+
+
+class GLRef(tuple):
+    """(E, Var, E2, fmin, fmax, defined): the moments, the range of f over the window
+    (|z| <= ZDOM), and whether f is defined (finite) there."""
+
+    def __new__(cls, e, var, e2, lo, hi, defined):
+        return super().__new__(cls, (float(e), float(var), float(e2), float(lo), float(hi),
+                                     bool(defined)))
+
+    def __getnewargs__(self):
+        return tuple(self)
+
+    E = property(lambda s: s[0])
+    Var = property(lambda s: s[1])
+    E2 = property(lambda s: s[2])
+    lo = property(lambda s: s[3])
+    hi = property(lambda s: s[4])
+    defined = property(lambda s: s[5])
+
+    @property
+    def scale(self):
+        """max(|E|, sqrt(E2)) (the RMS size of f), finite where E2 overflows."""
+        return Moments(self.E, self.Var, self.E2).scale if self.defined else math.nan
+
+
+UNDEFINED = GLRef(math.nan, math.nan, math.nan, math.nan, math.nan, False)
+
+
+def _edges(zlo, zhi, inner, panel):
+    n = max(1, int(math.ceil((zhi - zlo) / panel)))
+    pts = np.concatenate([np.linspace(zlo, zhi, n + 1),
+                          np.asarray([z for z in inner if zlo < z < zhi], dtype=np.float64)])
+    return np.unique(pts)
+
+
+def _nodes(edges):
+    x, w = _GL16
+    a, b = edges[:-1, None], edges[1:, None]
+    z = (0.5 * (a + b) + 0.5 * (b - a) * x[None, :]).ravel()
+    wz = (0.5 * (b - a) * w[None, :]).ravel()
+    return z, wz
+
+
+def _sums(vals, w, core, check=None):
+    """(E, Var, E2, lo, hi, defined) from node values and weights (long double sums, the
+    weights normalised so that a constant has its exact moments). `check`: the values in the
+    program's own double arithmetic, which decide whether f is defined (finite) there."""
+    finite = np.isfinite(vals)
+    if not finite[core].all() or (check is not None and not np.isfinite(check[core]).all()):
+        return UNDEFINED
+    vals, w = vals[finite], w[finite]
+    w = w / np.sum(w)
+    e = np.sum(w * vals)
+    e2 = np.sum(w * vals * vals)
+    var = np.sum(w * (vals - e) ** 2)
+    cv = vals[core[finite]]
+    return GLRef(e, var, e2, cv.min(), cv.max(), True)
+
+
+def gl_moments_1d(f, mu, sigma, breaks=(), poles=(), extra=(), zmax=ZMAX, panel=0.5,
+                  fshift=None, ld=True, zextra=()):
+    """Moments of f(X), X ~ N(mu, sigma^2). f takes a long-double array of x values.
+    breaks: x where f or a derivative jumps; poles: x where f is singular; extra: more panel
+    edges in x. The window is [-zmax, zmax] in z, widened to any break within ZFAR.
+    fshift(mu, d): f(mu + d) without rounding mu + d (sin and cos by the addition formula);
+    ld=False evaluates f on double x (the program's own arithmetic); zextra: panel edges
+    given in z directly (where mu + sigma z would round them away)."""
+    mu, sigma = float(mu), float(sigma)
+    if sigma == 0.0:
+        with np.errstate(all="ignore"):
+            v = np.asarray(f(np.asarray([mu], dtype=_LD if ld else np.float64)), dtype=_LD)
+        ok = bool(np.isfinite(np.asarray(f(np.asarray([mu])), dtype=np.float64)[0]))
+        return GLRef(v[0], 0.0, v[0] * v[0], v[0], v[0], ok and bool(np.isfinite(v[0])))
+    with np.errstate(all="ignore"):
+        if any(abs((p - mu) / sigma) <= ZDOM for p in poles):
+            return UNDEFINED
+        zb = [(b - mu) / sigma for b in breaks]
+        zlo, zhi = -zmax, zmax
+        for z in zb:
+            if -ZFAR < z < zlo:
+                zlo = z - 1.0
+            if zhi < z < ZFAR:
+                zhi = z + 1.0
+        inner = zb + [(b - mu) / sigma for b in extra] + list(zextra) + [-ZDOM, ZDOM]
+        z, wz = _nodes(_edges(zlo, zhi, [t for t in inner if math.isfinite(t)], panel))
+        zl = z.astype(_LD)
+        check = np.broadcast_to(np.asarray(f(mu + sigma * z), dtype=np.float64), z.shape)
+        if fshift is not None:
+            vals = np.asarray(fshift(mu, _LD(sigma) * zl), dtype=_LD)
+        elif ld:
+            vals = np.asarray(f(_LD(mu) + _LD(sigma) * zl), dtype=_LD)
+        else:
+            vals = check.astype(_LD)
+        w = wz.astype(_LD) * np.exp(-0.5 * zl * zl) / _LD(SQRT2PI)
+        return _sums(np.broadcast_to(vals, z.shape), w, np.abs(z) <= ZDOM, check)
+
+
+def gl_periodic_1d(f, period, mu, sigma, breaks_in_period=(0.0,), extra_in_period=(),
+                   phase=None, direct=None):
+    """Moments of a `period`-periodic f: the direct window while sigma <= period/2 (mu
+    reduced exactly with fmod first, so large |mu| keeps its phase), else one period against
+    the wrapped-normal density (its Fourier series, which converges fast there).
+    phase: mu reduced to [0, period) by the caller (for an irrational period, where fmod by
+    the double period would not be exact); direct(): the moments for sigma <= period/2 then."""
+    period = abs(float(period))
+    if phase is not None:
+        m = float(phase)
+    else:
+        m = math.fmod(float(mu), period)
+        if m < 0 and m + period < period:  # (a tiny negative m + period rounds to period)
+            m += period
+    if sigma <= 0.5 * period and direct is not None:
+        return direct()
+    if sigma <= 0.5 * period:
+        lo = math.floor((m - (ZFAR + 1) * sigma) / period) - 1
+        hi = math.floor((m + (ZFAR + 1) * sigma) / period) + 1
+        count = (hi - lo + 1) * (len(breaks_in_period) + len(extra_in_period))
+        if count > 20000:
+            return None
+        ks = range(lo, hi + 1)
+        return gl_moments_1d(f, m, sigma, [b + k * period for k in ks for b in breaks_in_period],
+                             extra=[b + k * period for k in ks for b in extra_in_period])
+    # one period in t = x / period (so that a denormal period still has panels)
+    inner = [b / period for b in list(breaks_in_period) + list(extra_in_period)]
+    t, wt = _nodes(_edges(0.0, 1.0, inner, 1.0 / 64.0))
+    tl = t.astype(_LD)
+    dens = np.ones_like(tl)
+    s = sigma / period
+    for k in range(1, 60):
+        damp = math.exp(-2.0 * math.pi ** 2 * k * k * s * s)
+        if damp < 1e-40:
+            break
+        dens = dens + 2.0 * damp * np.cos(2.0 * np.pi * k * (tl - _LD(m / period)))
+    with np.errstate(all="ignore"):
+        vals = np.asarray(f(tl * _LD(period)), dtype=_LD)
+    return _sums(np.broadcast_to(vals, t.shape), wt.astype(_LD) * dens,
+                 np.ones(t.shape, dtype=bool))
+
+
+def gl_moments_2d_joint(f, ma, sa, mb, sb, cov, swap=False, **kw):
+    """gl_moments_2d for (A, B) jointly Gaussian with Cov(A, B) = cov; f takes (a, b).
+    swap=True integrates B in the outer loop: the break and pole functions then take B
+    values and give A values."""
+    if swap:
+        bs, bc = _cond(sa, sb, cov)
+        return gl_moments_2d(lambda bv, av: f(av, bv), (mb, sb), (ma, bs, bc), **kw)
+    bs, bc = _cond(sb, sa, cov)
+    return gl_moments_2d(f, (ma, sa), (mb, bs, bc), **kw)
+
+
+def _cond(s_in, s_out, cov):
+    """The inner variable as c Z1 + s Z2 (Z1 the outer one's normal): c = cov / s_out,
+    s = sqrt(s_in^2 - c^2)."""
+    if s_out == 0.0:
+        return s_in, 0.0
+    c = cov / s_out
+    return math.sqrt(max(s_in * s_in - c * c, 0.0)), c
+
+
+def gl_moments_2d(f, a, b, inner_breaks=None, outer_breaks=(), n_panels=32, zmax=ZMAX,
+                  inner_poles=None):
+    """Moments of f(A, B) for A = ma + sa Z1, B = mb + bc Z1 + bs Z2 (Z1, Z2 independent
+    standard normals; a = (ma, sa), b = (mb, bs, bc)), by Gauss-Legendre in z1 (panels split at
+    `outer_breaks`, values of A) and, per z1 node, in z2 (panels split at
+    `inner_breaks(A values) -> (n1, K) array of B values`, NaN for none). Double precision.
+    inner_poles(A values) -> (n1, K) B values where f is singular: a pole within ZDOM of
+    any outer node inside the window makes the moments undefined."""
+    ma, sa = map(float, a)
+    mb, bs, bc = map(float, b)
+    if sa == 0.0 and bc == 0.0 and bs == 0.0:
+        with np.errstate(all="ignore"):
+            v = float(np.asarray(f(np.array([ma]), np.array([mb])))[0])
+        return GLRef(v, 0.0, v * v, v, v, math.isfinite(v))
+    if sa == 0.0:  # A is constant: one variable, B = mb + sqrt(bs^2 + bc^2) Z
+        one = np.array([ma])
+        with np.errstate(all="ignore"):
+            brk = [] if inner_breaks is None else np.ravel(inner_breaks(one)).tolist()
+            poles = [] if inner_poles is None else np.ravel(inner_poles(one)).tolist()
+        return gl_moments_1d(lambda x: f(np.full(x.shape, ma), x), mb, math.hypot(bs, bc),
+                             [t for t in brk if math.isfinite(t)],
+                             [t for t in poles if math.isfinite(t)], zmax=zmax)
+    if bs == 0.0:  # B is a function of A: not a case the sweep uses (x op x is its own)
+        return None
+    with np.errstate(all="ignore"):
+        ob = [(x - ma) / sa for x in outer_breaks]
+        z1, w1 = _nodes(_edges(-zmax, zmax, ob + [-ZDOM, ZDOM], 2 * zmax / n_panels))
+        av = ma + sa * z1
+        base = np.linspace(-zmax, zmax, n_panels + 1)
+        if inner_breaks is not None:
+            bb = np.atleast_2d(np.asarray(inner_breaks(av), dtype=np.float64))
+            bz = (bb - (mb + bc * z1)[:, None]) / bs
+            bz = np.where(np.isfinite(bz), np.clip(bz, -zmax, zmax), -zmax)
+            edges = np.sort(np.concatenate([np.broadcast_to(base, (z1.size, base.size)), bz,
+                                            np.broadcast_to([-ZDOM, ZDOM], (z1.size, 2))],
+                                           axis=1), axis=1)
+        else:
+            edges = np.broadcast_to(np.sort(np.concatenate([base, [-ZDOM, ZDOM]])),
+                                    (z1.size, base.size + 2))
+        x, w = _GL16
+        lo, hi = edges[:, :-1, None], edges[:, 1:, None]
+        z2 = 0.5 * (lo + hi) + 0.5 * (hi - lo) * x[None, None, :]
+        w2 = 0.5 * (hi - lo) * w[None, None, :]
+        bv = (mb + bc * z1)[:, None, None] + bs * z2
+        vals = np.asarray(f(np.broadcast_to(av[:, None, None], bv.shape), bv), dtype=np.float64)
+        vals = np.broadcast_to(vals, bv.shape)
+        wt = (w1 * np.exp(-0.5 * z1 * z1))[:, None, None] * w2 * np.exp(-0.5 * z2 * z2) / (2 * math.pi)
+        core = (np.abs(z1) <= ZDOM)[:, None, None] & (np.abs(z2) <= ZDOM)
+        if inner_poles is not None:
+            pz = (np.atleast_2d(np.asarray(inner_poles(av), dtype=np.float64))
+                  - (mb + bc * z1)[:, None]) / bs
+            if np.any((np.abs(pz) <= ZDOM) & (np.abs(z1) <= ZDOM)[:, None]):
+                return UNDEFINED
+        return _sums(vals.ravel().astype(_LD), wt.ravel().astype(_LD), core.ravel())
