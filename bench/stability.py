@@ -187,15 +187,17 @@ def points_per_op(sigs) -> dict:
 
 
 def git_commit() -> str:
+    """HEAD, and the files the sweep runs that differ from it (the tree is shared)."""
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
                               text=True, timeout=30).stdout.strip()
         dirty = subprocess.run(["git", "status", "--porcelain", "--", "lang", "backend_c",
                                 "tests/rules", "bench/stability.py"], cwd=ROOT,
-                               capture_output=True, text=True, timeout=30).stdout.strip()
+                               capture_output=True, text=True, timeout=30).stdout.split("\n")
     except (OSError, subprocess.TimeoutExpired):
         return "unknown"
-    return head + (" (with uncommitted changes in lang/, backend_c/ or tests/rules/)" if dirty else "")
+    files = sorted(ln[3:] for ln in dirty if ln.strip())
+    return head + (f" (uncommitted changes in the tree: {', '.join(files)})" if files else "")
 
 
 def machine() -> dict:
