@@ -53,6 +53,10 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. `shd dag f.shd | head`: the reader left, nothing to report
         sys.stdout = open(os.devnull, "w")
         return EXIT_OK
+    except OSError as exc:  # the environment: a full disk, a read-only or vanished folder
+        what = f" '{exc.filename}'" if exc.filename else ""
+        print(f"shd: error: cannot use{what}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USER
     except KeyboardInterrupt:
         print("shd: interrupted", file=sys.stderr)
         return EXIT_INTERRUPT

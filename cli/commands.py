@@ -15,10 +15,12 @@ from shd_lang.dag import Dag
 from shd_lang.diagnostics import InputError, InternalError
 from shd_lang.interp import evaluate
 from shd_lang.rules.lower import LowerConfig, lower
+from shd_lang.rules import registry
 from shd_lang.rules.schedule import ChoiceError, Schedule
 from shd_lang.types import BOOL
 
 from .errors import UsageError
+from .outputs import check_output, program_files
 from .inputs import bind, fmt_number, json_number, parse_inputs
 
 
@@ -98,7 +100,9 @@ def load_schedule(path: str) -> Schedule:
     except OSError as exc:
         raise InputError(f"cannot read schedule '{path}': {exc.strerror or exc}") from None
     try:
-        return Schedule.from_json(json.loads(text))
+        schedule = Schedule.from_json(json.loads(text))
+        registry.check_choice(schedule.default)
+        return schedule
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}:{exc.lineno}:{exc.colno}: schedule is not valid JSON: "
                          f"{exc.msg}") from None
@@ -111,7 +115,9 @@ def schedule_from_args(args) -> Schedule | None:
         return load_schedule(args.schedule)
     if getattr(args, "rule", None):
         try:
-            return Schedule.uniform(args.rule)
+            schedule = Schedule.uniform(args.rule)
+            registry.check_choice(schedule.default)
+            return schedule
         except ChoiceError as exc:
             raise UsageError(f"--rule: {exc}") from None
     return None
@@ -135,6 +141,10 @@ def cmd_eval(args) -> int:
     means, sigmas = parse_inputs(args.input)
     means = bind(dag, means)
     sigmas = bind(dag, sigmas, "sigma")
+    for name, values in means.items():
+        if not np.isfinite(np.asarray(values, dtype=float)).all():
+            print(f"{args.file}: warning: input '{name}' is not finite "
+                  f"({', '.join(fmt_number(v) for v in np.ravel(values))})", file=sys.stderr)
     schedule = schedule_from_args(args)
     if args.truth is not None and args.truth < 1:
         raise UsageError("--truth needs a positive number of samples")
@@ -224,8 +234,9 @@ def cmd_emit_c(args) -> int:
         unknown = sorted(set(varying) - {d.name for d in dag.inputs})
         if unknown:
             raise InputError(f"--varying names no parameter of '{dag.entry}': {', '.join(unknown)}")
+    out = check_output(Path(args.output), "-o", [args.file, args.schedule, *program_files(dag)])
     source, layout = emit(dag, varying)
-    write_text_atomic(Path(args.output), source)
+    write_text_atomic(out, source)
     print(f"wrote {args.output}: {len(source.splitlines())} lines, {len(dag)} nodes, "
           f"{len(layout.varying)} varying + {len(layout.uniform)} uniform input lanes, "
           f"{layout.outputs} outputs")

@@ -18,6 +18,7 @@ from shd_render.truth import ground_truth
 
 from . import denoise_args
 from .errors import UsageError
+from .outputs import check_output
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -59,7 +60,7 @@ def _nan_mask_path(args, out: Path) -> Path | None:
         raise UsageError(f"--nan-mask '{mask}': the image must end in .png or .exr")
     if mask.resolve() == out.resolve():
         raise UsageError("--nan-mask and -o name the same file")
-    return mask
+    return check_output(mask, "--nan-mask", [args.file, args.schedule])
 
 
 def _debug_nan(program, frame: Frame, image: np.ndarray, mask: Path | None, source) -> None:
@@ -82,6 +83,7 @@ def cmd_render(args) -> int:
     out = Path(args.output)
     if out.suffix.lower() not in SUFFIXES:
         raise UsageError(f"-o '{out}': the image must end in .png or .exr")
+    check_output(out, "-o", [args.file, args.schedule])
     modes = [m for m in ("rule", "schedule", "supersample", "ground_truth") if getattr(args, m)]
     if len(modes) > 1:
         raise UsageError("choose one of --rule, --schedule, --supersample, --ground-truth")
@@ -151,9 +153,7 @@ def cmd_compare(args) -> int:
     err = rmse(a, b)
     print(f"RMSE {err.rmse:.6f}" + (f" ({err.nan_count} NaN values counted as 0)" if err.nan_count else ""))
     if args.heatmap:
-        path = Path(args.heatmap)
-        if path.resolve() in (Path(args.image).resolve(), Path(args.reference).resolve()):
-            raise UsageError("--heatmap would overwrite an input image")
+        path = check_output(Path(args.heatmap), "--heatmap", [args.image, args.reference])
         write_image(path, heat_map(a, b))
         print(f"wrote {path}")
     return 0

@@ -56,12 +56,18 @@ def cmd_tune(args) -> int:
     if not Path(args.file).is_file():
         from shd_lang.diagnostics import InputError
 
-        raise InputError(f"cannot read '{args.file}': no such file")
+        what = "it is a directory" if Path(args.file).is_dir() else "no such file"
+        raise InputError(f"cannot read '{args.file}': {what}")
     width, height = parse_size(args.size)
-    for name in ("population", "generations", "points", "truth_samples", "repeats"):
-        if getattr(args, name) < (4 if name == "population" else 1):
-            raise UsageError(f"--{name.replace('_', '-')} must be at least "
-                             f"{4 if name == 'population' else 1}")
+    if width * height > MAX_FRAME_PIXELS:
+        raise UsageError(f"--size {width}x{height}: a tune renders every variant and a "
+                         f"{args.truth_samples}-sample ground truth on 6 frames; frames above "
+                         f"{MAX_FRAME_PIXELS} pixels (1920x1080) would take days")
+    for name, (low, high) in LIMITS.items():
+        value = getattr(args, name)
+        if not low <= value <= high:
+            raise UsageError(f"--{name.replace('_', '-')} must be from {low} to {high}, "
+                             f"got {value}")
     if args.minutes is not None and not args.minutes > 0:
         raise UsageError("--minutes must be a positive number")
     if not 0.0 <= args.dorn_share < 1.0:
@@ -108,6 +114,11 @@ def cmd_tune(args) -> int:
     print(f"frontier: {len(result['ours'])} of ours, {len(result['dorn'])} Dorn; report: "
           f"{Path(args.output) / 'report.html'}")
     return 0
+
+
+MAX_FRAME_PIXELS = 1920 * 1080
+LIMITS = {"population": (4, 10_000), "generations": (1, 100_000), "points": (1, 1_000_000),
+          "truth_samples": (1, 100_000), "repeats": (1, 1000)}
 
 
 def _variant_memory(gib: float | None) -> int | None:

@@ -74,10 +74,8 @@ def render(dag: Dag, frame: Frame, backend: str = "c", threads: int = 1,
     is of one evaluation after a warm-up run (with warmup=False: of the only run)."""
     inputs = _inputs(dag, frame)
     if backend == "interp":
-        from shd_lang.interp import evaluate
-
         start = time.perf_counter()
-        lanes = evaluate(dag, inputs)
+        lanes = interp_chunked(dag, inputs, frame.width * frame.height)
         seconds = time.perf_counter() - start
     else:
         from shd_backend_c.compile import compile_dag
@@ -91,11 +89,43 @@ def render(dag: Dag, frame: Frame, backend: str = "c", threads: int = 1,
         out = np.empty((prog.layout.outputs, n))
         if warmup:
             prog.run(var, uni, 0, threads, out)  # page faults, thread start
-        start = time.perf_counter()
-        prog.run(var, uni, 0, threads, out)
-        seconds = time.perf_counter() - start
+            start = time.perf_counter()
+            prog.run(var, uni, 0, threads, out)
+            seconds = time.perf_counter() - start
+        else:  # one long run (a ground truth): in blocks, so Ctrl-C and kill act between them
+            start = time.perf_counter()
+            samples = max([nd.attrs[1] for nd in dag.nodes.values() if nd.op == "mc"] or [1])
+            step = max(1024, C_BLOCK // samples)
+            for lo in range(0, n, step):
+                hi = min(n, lo + step)
+                out[:, lo:hi] = prog.run(var[:, lo:hi], uni, lo, threads)
+            seconds = time.perf_counter() - start
         lanes = out
     return Rendered(lanes_to_image(lanes, frame.width, frame.height), seconds)
+
+
+C_BLOCK = 1 << 24  # sample evaluations per C call when rendering in blocks
+INTERP_CHUNK = 1 << 18  # values per node the interpreter holds at once (samples included)
+
+
+def interp_chunked(dag: Dag, inputs: dict, n: int) -> np.ndarray:
+    """The interpreter's output lanes (lanes, n), evaluated a block of points at a time so
+    memory stays bounded at any frame size and sample count; each point keeps its index,
+    which its Monte-Carlo draws depend on, so the result equals one evaluation of all."""
+    from shd_lang.interp import bind_inputs, run_nodes
+
+    bound, n = bind_inputs(dag, inputs, n)
+    samples = max([nd.attrs[1] for nd in dag.nodes.values() if nd.op == "mc"] or [1])
+    step = max(1, INTERP_CHUNK // samples)
+    out = np.empty((len(dag.outputs), n))
+    for lo in range(0, n, step):
+        hi = min(n, lo + step)
+        part = {k: v[lo:hi] for k, v in bound.items()}
+        part[("#point", 0)] = np.arange(lo, hi, dtype=np.float64)
+        values = run_nodes(dag, part, hi - lo)
+        for i, o in enumerate(dag.outputs):
+            out[i, lo:hi] = np.broadcast_to(values[o], (hi - lo,))
+    return out
 
 
 def lanes_to_image(lanes: np.ndarray, width: int, height: int) -> np.ndarray:

@@ -52,6 +52,8 @@ def read_image(path: Path) -> np.ndarray:
     """An (H, W, 3) float image; 8-bit files are scaled to [0, 1], grey is replicated."""
     oiio = _oiio()
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"cannot read '{path}': it is a directory")
     if not path.is_file():
         raise InputError(f"cannot read '{path}': no such file")
     inp = oiio.ImageInput.open(str(path))

@@ -91,7 +91,7 @@ def test_tune_never_touches_a_foreign_directory(tmp_path, capsys):
 
 @pytest.mark.parametrize("args, code, message", [
     (["--size", "0x3"], 2, "--size"),
-    (["--population", "2"], 2, "--population must be at least 4"),
+    (["--population", "2"], 2, "--population must be from 4 to 10000, got 2"),
     (["--minutes", "-1"], 2, "--minutes must be a positive number"),
     (["--dorn-share", "1.5"], 2, "--dorn-share"),
     (["--executor", "ftp://x"], 1, "tcp://"),

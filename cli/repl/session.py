@@ -125,9 +125,7 @@ class Session:
 
     def load(self, path: str) -> list[str]:
         p = Path(path).expanduser()
-        if not p.is_file():
-            raise InputError(f"cannot read '{path}': no such file")
-        text = read_source(p)
+        text = read_source(p)  # located messages for a missing file, a directory, binary
         modules, _ = load_program(text, str(p), self.sources)
         before = self.loaded.get(str(p))
         self.loaded[str(p)] = modules
@@ -291,24 +289,10 @@ def _check_name(name: str, session: Session) -> None:
 def _parse_choice(text: str) -> RuleChoice:
     try:
         choice = RuleChoice.parse(text)
+        registry.check_choice(choice)
     except ChoiceError as exc:
         raise ReplError(str(exc)) from None
-    if choice.name not in registry.all_rule_names():
-        raise ReplError(f"unknown rule '{choice.name}' (rules: "
-                        f"{', '.join(registry.all_rule_names())})")
-    allowed = registry.params_of(choice.name)
-    for key, value in choice.params:
-        if key not in allowed:
-            raise ReplError(f"rule '{choice.name}' has no parameter '{key}'"
-                            + (f" (its parameters: {', '.join(sorted(allowed))})" if allowed else ""))
-        if value not in allowed[key]:
-            raise ReplError(f"rule '{choice}': {key} must be one of "
-                            f"{', '.join(sorted(allowed[key], key=_natural))}")
     return choice
-
-
-def _natural(v: str):
-    return (0, int(v), "") if v.isdigit() else (1, 0, v)
 
 
 def _used_inputs(dag: Dag) -> set[str]:

@@ -56,6 +56,29 @@ def all_rule_names() -> list[str]:
     return sorted({name for _, name in RULES})
 
 
+def check_choice(choice) -> None:
+    """ChoiceError unless some op has the rule `choice` names, with these parameter values
+    (a schedule's default applies to every op that has its rule; the others fall back)."""
+    from .schedule import ChoiceError
+
+    names = all_rule_names()
+    if choice.name not in names:
+        raise ChoiceError(f"unknown rule '{choice.name}' (rules: {', '.join(names)})")
+    allowed = params_of(choice.name)
+    for key, value in choice.params:
+        if key not in allowed:
+            raise ChoiceError(f"rule '{choice.name}' has no parameter '{key}'"
+                              + (f" (its parameters: {', '.join(sorted(allowed))})"
+                                 if allowed else ""))
+        if value not in allowed[key]:
+            raise ChoiceError(f"rule '{choice}': {key} must be one of "
+                              f"{', '.join(sorted(allowed[key], key=_natural))}")
+
+
+def _natural(v: str):
+    return (0, int(v), "") if v.isdigit() else (1, 0, v)
+
+
 def params_of(name: str) -> dict[str, set[str]]:
     """Every parameter any op's `name` rule accepts, with the allowed values."""
     _load()
