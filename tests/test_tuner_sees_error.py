@@ -157,9 +157,7 @@ HIDDEN = ("the tuner counts a NaN output as 0 and clips +-inf to [0, 1] before t
 
 
 def _expect(name):
-    if name in ("nan_near_0", "inf_near_1"):
-        return pytest.param(name, marks=pytest.mark.xfail(strict=True, reason=HIDDEN))
-    return name
+    return name  # HIDDEN was so until tuner/evaluate.tuning_error
 
 
 def test_the_good_variant_is_accurate(problem, interp_path):

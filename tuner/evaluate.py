@@ -5,7 +5,8 @@ Per batch, in three steps:
    a failure with the compiler's message. Genomes whose C text is identical share one
    measurement (within the batch and across the whole tune, through `known`).
 2. build and evaluate the unique programs on the tuning points in parallel on the executor;
-   the error is the clamped RMSE against the tuning-set ground truth (NaN counted as 0).
+   the error is the clamped RMSE against the tuning-set ground truth, a NaN or infinite
+   value counting as maximally wrong (tuning_error).
 3. time each program that worked, one task at a time, so no timing runs while other
    workers load the cores: single thread, minimum of `repeats` runs after a warm-up, in
    microseconds per point.
@@ -16,11 +17,12 @@ from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import Sequence
 
+import numpy as np
+
 from shd_backend_c.build import cache_key
 from shd_backend_c.emit import emit
 from shd_lang.diagnostics import CompileError
 from shd_lang.rules.lower import lower
-from shd_render.errors import rmse
 
 from . import worker
 from .archive import Fitness
@@ -70,8 +72,7 @@ class CEvaluator:
             if not ok:
                 self.known[key] = Fitness.failed(str(value), key)
                 continue
-            e = rmse(value, p.truth)  # §9.3: clamped, NaN counted as 0 and counted
-            errors[key] = (e.rmse, e.nan_count)
+            errors[key] = tuning_error(value, p.truth)
         for key, (source, layout, _) in pending.items():  # the timing phase, one at a time
             if key not in errors:
                 continue
@@ -83,6 +84,18 @@ class CEvaluator:
                                else Fitness.failed(f"timing: {value}", key))
         self.measured += len(pending)
         return [r if isinstance(r, Fitness) else self.known[r] for r in results]
+
+
+def tuning_error(values: np.ndarray, truth: np.ndarray) -> tuple[float, int]:
+    """§9.3's clamped RMSE, except that a NaN or infinite value counts as maximally wrong
+    (max(GT, 1 - GT), at least 1/2) instead of as 0 or its clamp: near a truth of 0 or 1 those
+    would cost almost nothing, and the search would keep a variant that breaks. Returns
+    (error, how many values were not finite)."""
+    values = np.asarray(values, dtype=np.float64)
+    t = np.clip(np.nan_to_num(np.asarray(truth, dtype=np.float64)), 0.0, 1.0)
+    bad = ~np.isfinite(values)
+    d = np.where(bad, np.maximum(t, 1.0 - t), np.clip(np.where(bad, 0.0, values), 0.0, 1.0) - t)
+    return float(np.sqrt(np.mean(d * d))), int(bad.sum())
 
 
 def _result(fut) -> tuple[bool, object]:
