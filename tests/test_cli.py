@@ -145,7 +145,7 @@ def test_eval_smoothed_with_truth(capsys, prog):
     (["-i", "x=0.5:-1"], 2, "sigma must be a finite number >= 0"),
     (["-i", "x=0.5:abc"], 2, "'abc' is not a number"),
     (["-i", "x=0.5:0.1", "--rule", "gaussian:rho="], 2, "--rule: bad rule"),
-    (["-i", "x=0.5:0.1", "--rule", "nope"], 1, "unknown rule 'nope'"),
+    (["-i", "x=0.5:0.1", "--rule", "nope"], 2, "--rule: unknown rule 'nope'"),  # a usage error
     (["-i", "x=0.5:0.1", "--truth", "0"], 2, "--truth needs a positive number"),
     (["-i", "x=0.5:0.1,0.2"], 1, "needs 1 sigma, got 2"),
     (["-i", "x=0.5:0.1", "--schedule", "/nonexistent.json"], 1, "cannot read schedule"),
