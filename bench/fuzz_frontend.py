@@ -487,15 +487,18 @@ def main(argv=None) -> int:
             last[0] = now
             print(tally.line(now - start, args.count), flush=True)
 
+    commit = git_commit()  # what the run starts on; checked again at the end
     print(f"fuzzing: {args.count} inputs, seed {args.seed}, {args.jobs} workers, "
-          f"{args.timeout} s per input", flush=True)
+          f"{args.timeout} s per input, commit {commit}", flush=True)
     run_pool(inputs(args.seed, args.count, args.hypothesis_share), args.jobs, limits,
              args.as_limit_mb, deadline, on_result)
     wall = time.monotonic() - start
     print(tally.line(wall, None), flush=True)
     data = {"command": " ".join(["python", "bench/fuzz_frontend.py", *sys.argv[1:]]) if argv is None
             else " ".join(["python", "bench/fuzz_frontend.py", *argv]),
-            "commit": git_commit(), "machine": machine(),
+            "commit": commit if git_commit() == commit else
+            f"{commit} at the start, {git_commit()} at the end (the tree changed during the run)",
+            "machine": machine(),
             "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
             "seed": args.seed, "jobs": args.jobs, "limits": asdict(limits),
             "as_limit_mb": args.as_limit_mb, "wall_limit_seconds": wall_limit(limits),
