@@ -25,6 +25,7 @@ from .stat import NodeCtx, Stat
 LAMBDA = 0.5
 SQRT3, SQRT6 = math.sqrt(3.0), math.sqrt(6.0)
 LN2 = math.log(2.0)
+MAX_SERIES_POWER = 64  # |p| above this: x^p is not smoothed (see box_power)
 
 
 def half_width(kernel: str, s: Stat, r: F | None) -> F:
@@ -38,6 +39,11 @@ def box_power(ctx: NodeCtx, s: Stat, p: float, kernel: str) -> Stat:
     mu = s.mean
     if not s.random:
         return Stat(mu.ap("pow", float(p)), None)
+    if not (abs(p) <= MAX_SERIES_POWER):  # also NaN and +-inf
+        # Past this the series' coefficients (binomials of p) overflow and the polynomial
+        # would need p + 1 terms: degrade to the plain power with Var 0 (the tuner sees the
+        # error), rather than build NaN or an unbounded expansion.
+        return Stat(mu.ap("pow", float(p)), mu.lift(0.0))
     integer = p == int(p)
     if integer and p >= 0:
         r = None  # defined everywhere

@@ -113,3 +113,20 @@ def test_square_at_zero_sigma_not_nan(expr):
         else:
             m, v = shd1(expr, "gaussian", s, mus)
         assert not np.any(np.isnan(v)) and np.all(v == 0.0), (s, m, v)
+
+
+@pytest.mark.parametrize("rule", ["gaussian", "box", "tent", "dorn", "truncated"])
+@pytest.mark.parametrize("p", ["2147483648", "-2147483648", "65", "1e400", "-1e400", "80.5"])
+def test_pow_with_an_exponent_past_the_series_lowers_without_nan(rule, p):
+    """Fuzzing found pow(x, 2147483648) and pow(x, 1e400) tracebacks in the box power series
+    (binomials of p overflow; a polynomial of 2^31 terms; int(inf)). Past |p| = 64 the
+    compact rules (box, tent, and gaussian, which falls back to the box) return the plain
+    power with Var 0, as the unsmoothed program would; no rule gives a NaN variance."""
+    mus = [0.3, 0.999, 1.0, 1.5, -0.5]
+    m, v = shd1(f"pow(x, {p})", rule, 0.01, mus)
+    with np.errstate(all="ignore"):
+        plain = np.power(np.array(mus), float(p))
+    for k, mu in enumerate(mus):
+        assert not math.isnan(v[k]), (mu, m[k], v[k])
+        if rule in ("box", "tent", "gaussian"):
+            assert m[k] == pytest.approx(plain[k], nan_ok=True) and v[k] == 0.0, (mu, m[k], v[k])
