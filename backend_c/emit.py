@@ -200,9 +200,8 @@ class _Emitter:
             hoisted += self.statement(nid, node)
         self.emit_level((), len(self.index), members, body, "")
         declared = sorted(self._declared, key=self.index.__getitem__)
-        for k in range(0, len(declared), 16):
-            body.insert(k // 16, "double " + ", ".join(self.name(x) for x in declared[k:k + 16])
-                        + ";")
+        body[:0] = ["double " + ", ".join(self.name(x) for x in declared[k:k + 16]) + ";"
+                    for k in range(0, len(declared), 16)]  # one splice: inserts were quadratic
         out_lines = [f"    out[(int64_t){k} * n + i] = {self.name(o)};"
                      for k, o in enumerate(dag.outputs)]
         lines = [
