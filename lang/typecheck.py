@@ -33,8 +33,10 @@ MAX_NESTING = 64
 # Statements run plus expression nodes checked (an inlined call counts CALL_STEPS more), over
 # the whole program. Loops are unrolled and calls inlined, so a short program can ask for any
 # amount of work (nested loops, functions that call the next one twice); this bounds the
-# time (about 2 s of CPU here) and the DAG's size. The largest test program takes 70,000.
-MAX_STEPS = 300_000
+# time and the DAG's size. A step costs 30-35 us of CPU (loops_more, the largest test
+# program, takes 70,000 steps in 2.0 s; the stdlib's largest, saddle, 10,000), so the limit
+# is about 5 s: at 300,000, fuzzing found 2.7 KB programs checking for 10 s.
+MAX_STEPS = 150_000
 CALL_STEPS = 4
 _COMPOUND = {"+=": "+", "-=": "-", "*=": "*", "/=": "/"}
 
