@@ -15,7 +15,8 @@ resolve as they would beside its seed file), then:
 
 A failure is anything else: an exception that is not a `ShdError` (a traceback), exit code 70
 or 2, an error without a place, a place outside the file, a hang (`Hang`, raised by an interval
-timer after `Limits.seconds_for(input)` of CPU time), or memory (`MemoryError`, or a peak RSS above `max_rss_mb`).
+timer after `Limits.seconds_for(input)` of CPU time, plus LOWER_SECONDS_PER_NODE per node of a
+DAG that is lowered), or memory (`MemoryError`, or a peak RSS above `max_rss_mb`).
 Each failure gets a signature -- stage, exception type, innermost frame in our code, message
 with names and numbers blanked -- so that repeated hits of one bug count once.
 """
@@ -39,7 +40,12 @@ MAIN_NAME = "__fuzz__.shd"
 # has 10,046 nodes, and a smoothing rule can make 27 nodes of one (gaussian abs), so a 90,000-
 # node DAG from 30,000 nested abs() of a vec3 lowers to 2.4 million nodes -- linear, but
 # beyond any per-input limit. The bench counts how many valid programs were not lowered.
-MAX_LOWER_NODES = 20_000
+MAX_LOWER_NODES = 12_000
+# Lowering, then evaluating and emitting the lowered DAG, costs up to 2.05 ms of CPU per node
+# of the DAG (dorn on 10,012 nested abs(), idle machine: lower 14.4 s, eval 1.5 s, emit 4.6 s;
+# the other rules cost less -- exact 0.31 ms and mc 0.09 ms per node to lower): a DAG that is
+# lowered gets this much more CPU time per node, about 1.5 times that.
+LOWER_SECONDS_PER_NODE = 3e-3
 RULES = ("gaussian", "dorn", "box", "tent", "exact", "gaussian:rho=affine", "truncated", "mc:4")
 SEED_DIRS = ("examples", "stdlib", "tests/programs")
 
@@ -95,6 +101,12 @@ class Limits:
     def seconds_for(self, inp: Input) -> float:
         size = len(inp.data) + sum(len(d) for _, d in inp.extra)
         return self.seconds * (1.0 + size / 1e6)
+
+    def most_seconds_for(self, inp: Input | None = None) -> float:
+        """The CPU limit of an input (of no size if None) whose DAG is lowered at the largest
+        size lowered."""
+        base = self.seconds if inp is None else self.seconds_for(inp)
+        return base + (LOWER_SECONDS_PER_NODE * MAX_LOWER_NODES if self.deep else 0.0)
 
 
 # ---- writing the input where its imports resolve ------------------------------------------
@@ -468,6 +480,9 @@ def _deep(inp: Input, path: Path, res: Result, checked, modules) -> None:
     res.nodes = len(dag)
     smoothed = []
     if res.nodes <= MAX_LOWER_NODES:
+        left, _ = signal.getitimer(signal.ITIMER_PROF)
+        if left > 0.0:  # the CPU limit grows with the DAG that is lowered (linearly)
+            signal.setitimer(signal.ITIMER_PROF, left + LOWER_SECONDS_PER_NODE * res.nodes)
         res.rule = RULES[inp.id % len(RULES)]
         res.stage = "lower"
         config = LowerConfig(sample_points={k: np.asarray(v, float) for k, v in means.items()})

@@ -40,7 +40,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from fuzz_check import (MAX_LOWER_NODES, ROOT, Input, Limits, Result, check, hang_site,  # noqa: E402
+from fuzz_check import (LOWER_SECONDS_PER_NODE, MAX_LOWER_NODES, ROOT, Input, Limits, Result, check, hang_site,  # noqa: E402
                         make_mirror)
 
 RECYCLE_AFTER = 1500  # inputs per worker before a fresh one (caches stay small)
@@ -131,7 +131,7 @@ def worker_main(conn, limits: Limits, as_limit_mb: float, dump_path: str) -> Non
 
 
 def wall_limit(limits: Limits, inp: Input | None = None) -> float:
-    seconds = limits.seconds if inp is None else limits.seconds_for(inp)
+    seconds = limits.most_seconds_for(inp)
     return seconds * limits.wall_factor + limits.grace
 
 
@@ -376,7 +376,8 @@ def write_summary(dest: Path, data: dict) -> None:
         f"- command: `{data['command']}`", f"- commit: {data['commit']}",
         f"- machine: {data['machine']}", f"- date: {data['date']}",
         f"- seed {data['seed']}, {data['jobs']} worker processes, limits per input: "
-        f"{data['limits']['seconds']} s of CPU time plus as much per MB of input (a worker is "
+        f"{data['limits']['seconds']} s of CPU time plus as much per MB of input, plus "
+        f"{LOWER_SECONDS_PER_NODE * 1e3:g} ms per node of a DAG that is lowered (a worker is "
         f"killed after {data['wall_limit_seconds']:.0f} s of wall time, likewise), address space {data['as_limit_mb']:.0f} MB, "
         f"RSS {data['limits']['max_rss_mb']:.0f} MB",
         f"- wall time: {data['wall_seconds'] / 60:.1f} min ({t['inputs'] / data['wall_seconds']:.1f} "
