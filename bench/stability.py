@@ -202,16 +202,9 @@ def git_commit() -> str:
 
 def machine() -> dict:
     from shd_backend_c.build import compiler_version
+    from shd_tuner.machine import cpu_model
 
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"platform": platform.platform(), "cpu": cpu, "cores": os.cpu_count(),
+    return {"platform": platform.platform(), "cpu": cpu_model(), "cores": os.cpu_count(),
             "python": platform.python_version(), "numpy": np.__version__,
             "cc": compiler_version()}
 
