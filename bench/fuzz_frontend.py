@@ -112,6 +112,9 @@ def worker_main(conn, limits: Limits, as_limit_mb: float, dump_path: str) -> Non
     import shd_backend_c.emit  # noqa: F401
     import shd_cli  # noqa: F401
     import shd_lang.rules.lower  # noqa: F401
+    from shd_lang.parser import _parser
+
+    _parser()  # the grammar is built once, before the first input too
 
     with tempfile.TemporaryDirectory(prefix="shd-fuzz-") as tmp:
         mirror = make_mirror(Path(tmp))
