@@ -87,10 +87,13 @@ class Hang(BaseException):
 
 @dataclass
 class Limits:
-    # CPU time (a loaded machine must not turn slow inputs into hangs), plus as much again per
-    # MB of input: the parser handles about 25,000 tokens a second, so time must be allowed to
-    # grow with the input -- linearly, which is what "bounded" means here.
+    # CPU time (a loaded machine must not turn slow inputs into hangs), plus seconds_per_mb per
+    # MB of input: parsing is linear but not fast, so time must be allowed to grow with the
+    # input -- linearly, which is what "bounded" means here. 30,000 nested if-blocks (571 KB)
+    # took 19 s of CPU to parse on a 2.0 GHz Xeon with both cores busy (33 s/MB; lark 320-440
+    # us a level at 5,000 to 40,000 levels), about 10 s/MB on an idle EPYC.
     seconds: float = 10.0
+    seconds_per_mb: float = 40.0
     max_rss_mb: float = 1500.0
     deep: bool = True  # run the stages after `shd check`
     # The pool kills a worker still busy after wall_factor times its CPU limit plus grace
@@ -100,7 +103,7 @@ class Limits:
 
     def seconds_for(self, inp: Input) -> float:
         size = len(inp.data) + sum(len(d) for _, d in inp.extra)
-        return self.seconds * (1.0 + size / 1e6)
+        return self.seconds + self.seconds_per_mb * size / 1e6
 
     def most_seconds_for(self, inp: Input | None = None) -> float:
         """The CPU limit of an input (of no size if None) whose DAG is lowered at the largest

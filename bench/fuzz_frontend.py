@@ -373,7 +373,7 @@ def write_summary(dest: Path, data: dict) -> None:
         f"- command: `{data['command']}`", f"- commit: {data['commit']}",
         f"- machine: {data['machine']}", f"- date: {data['date']}",
         f"- seed {data['seed']}, {data['jobs']} worker processes, limits per input: "
-        f"{data['limits']['seconds']} s of CPU time plus as much per MB of input, plus "
+        f"{data['limits']['seconds']} s of CPU time plus {data['limits']['seconds_per_mb']:g} s per MB of input, plus "
         f"{LOWER_SECONDS_PER_NODE * 1e3:g} ms per node of a DAG that is lowered (a worker is "
         f"killed after {data['wall_limit_seconds']:.0f} s of wall time, likewise), address space {data['as_limit_mb']:.0f} MB, "
         f"RSS {data['limits']['max_rss_mb']:.0f} MB",
@@ -439,7 +439,9 @@ def parse_args(argv=None):
     p.add_argument("--hypothesis-share", type=float, default=0.2,
                    help="fraction of inputs from the hypothesis program strategy (default 0.2)")
     p.add_argument("--timeout", type=float, default=10.0,
-                   help="CPU seconds per input before it counts as a hang (default 10)")
+                   help="CPU seconds per input before it counts as a hang (default 10), "
+                   f"plus {Limits().seconds_per_mb:g} s per MB of input and "
+                   f"{LOWER_SECONDS_PER_NODE * 1e3:g} ms per node of a DAG that is lowered")
     p.add_argument("--max-rss-mb", type=float, default=1500.0,
                    help="a worker's peak RSS above this fails the input (default 1500)")
     p.add_argument("--as-limit-mb", type=float, default=4096.0,
