@@ -58,9 +58,8 @@ class ExprChecker:
             return ERR
         out: list[Value] = []
         stack: list[tuple[S.Expr, bool]] = [(root, False)]
-        nodes = 0
+        work = 1
         while stack:
-            nodes += 1
             e, expanded = stack.pop()
             kids = S.children(e)
             if kids and not expanded:
@@ -73,9 +72,10 @@ class ExprChecker:
                 out.append(ERR)
             else:
                 out.append(self.combine(e, args, frame))
-        # One step a node (nodes counts each twice: on the way down and up). Inlined calls
-        # count their own statements as they run.
-        return out[0] if self.c.step(nodes // 2 + 1, root.span) else ERR
+            work += max(1, len(out[-1].lanes))
+        # A step a lane: a vec4 operation builds four DAG nodes, and costs about four times a
+        # float one. Inlined calls count their own statements as they run.
+        return out[0] if self.c.step(work, root.span) else ERR
 
     def err(self, msg: str, span: Span | None, *notes: Note, value_dependent=False) -> Value:
         return self.c.error(msg, span, *notes, value_dependent=value_dependent)

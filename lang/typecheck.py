@@ -30,12 +30,13 @@ MAX_UNROLL = 10_000  # iterations of one loop
 # checked recursively (about 9 Python frames a level at worst), so this also keeps the
 # checker far from Python's recursion limit.
 MAX_NESTING = 64
-# Statements run plus expression nodes checked (an inlined call counts CALL_STEPS more), over
-# the whole program. Loops are unrolled and calls inlined, so a short program can ask for any
-# amount of work (nested loops, functions that call the next one twice); this bounds the
-# time and the DAG's size. A step costs 30-35 us of CPU (loops_more, the largest test
-# program, takes 70,000 steps in 2.0 s; the stdlib's largest, saddle, 10,000), so the limit
-# is about 5 s: at 300,000, fuzzing found 2.7 KB programs checking for 10 s.
+# Statements run plus the lanes of every expression node checked (a vec4 node is 4; an
+# inlined call counts CALL_STEPS more), over the whole program. Loops are unrolled and calls
+# inlined, so a short program can ask for any amount of work (nested loops, functions that
+# call the next one twice); this bounds the time and the DAG's size. A step costs about
+# 17-25 us of CPU (loops_more, the largest test program, takes 100,000 steps in 1.7 s; the
+# stdlib's largest, saddle, 15,000), so the limit is about 4 s. Fuzzing found 2.7 KB programs
+# checking for 10 s at 300,000 steps a node, and vec4 loops for 16 s.
 MAX_STEPS = 150_000
 CALL_STEPS = 4
 _COMPOUND = {"+=": "+", "-=": "-", "*=": "*", "/=": "/"}
