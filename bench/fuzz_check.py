@@ -15,8 +15,8 @@ resolve as they would beside its seed file), then:
 
 A failure is anything else: an exception that is not a `ShdError` (a traceback), exit code 70
 or 2, an error without a place, a place outside the file, a hang (`Hang`, raised by an interval
-timer after `Limits.seconds_for(input)` of CPU time, plus LOWER_SECONDS_PER_NODE per node of a
-DAG that is lowered), or memory (`MemoryError`, or a peak RSS above `max_rss_mb`).
+timer after `Limits.seconds_for(input)` of CPU time, plus DEEP_SECONDS_PER_NODE per DAG node
+past `shd check` and LOWER_SECONDS_PER_NODE more if the DAG is lowered), or memory (`MemoryError`, or a peak RSS above `max_rss_mb`).
 Each failure gets a signature -- stage, exception type, innermost frame in our code, message
 with names and numbers blanked -- so that repeated hits of one bug count once.
 """
@@ -46,6 +46,9 @@ MAX_LOWER_NODES = 12_000
 # the other rules cost less -- exact 0.31 ms and mc 0.09 ms per node to lower): a DAG that is
 # lowered gets this much more CPU time per node, about 1.5 times that.
 LOWER_SECONDS_PER_NODE = 3e-3
+# Every DAG that goes past `shd check` is printed, evaluated and emitted: 36 us of CPU a node
+# (108,004 nodes from a vec4 loop: dag 0.91 s, eval 0.49 s, emit 2.46 s). It gets this much.
+DEEP_SECONDS_PER_NODE = 1e-4
 RULES = ("gaussian", "dorn", "box", "tent", "exact", "gaussian:rho=affine", "truncated", "mc:4")
 SEED_DIRS = ("examples", "stdlib", "tests/programs")
 
@@ -109,7 +112,11 @@ class Limits:
         """The CPU limit of an input (of no size if None) whose DAG is lowered at the largest
         size lowered."""
         base = self.seconds if inp is None else self.seconds_for(inp)
-        return base + (LOWER_SECONDS_PER_NODE * MAX_LOWER_NODES if self.deep else 0.0)
+        # the wall-clock watchdog's allowance: a lowered DAG of the largest size lowered, or
+        # an unlowered one of 200,000 nodes (150,000 steps, vec4 lanes), whichever is more
+        deep = max((LOWER_SECONDS_PER_NODE + DEEP_SECONDS_PER_NODE) * MAX_LOWER_NODES,
+                   DEEP_SECONDS_PER_NODE * 200_000)
+        return base + (deep if self.deep else 0.0)
 
 
 # ---- writing the input where its imports resolve ------------------------------------------
@@ -482,10 +489,12 @@ def _deep(inp: Input, path: Path, res: Result, checked, modules) -> None:
         return
     res.nodes = len(dag)
     smoothed = []
-    if res.nodes <= MAX_LOWER_NODES:
-        left, _ = signal.getitimer(signal.ITIMER_PROF)
-        if left > 0.0:  # the CPU limit grows with the DAG that is lowered (linearly)
-            signal.setitimer(signal.ITIMER_PROF, left + LOWER_SECONDS_PER_NODE * res.nodes)
+    lowered = res.nodes <= MAX_LOWER_NODES
+    left, _ = signal.getitimer(signal.ITIMER_PROF)
+    if left > 0.0:  # the CPU limit grows with the DAG (linearly)
+        per_node = DEEP_SECONDS_PER_NODE + (LOWER_SECONDS_PER_NODE if lowered else 0.0)
+        signal.setitimer(signal.ITIMER_PROF, left + per_node * res.nodes)
+    if lowered:
         res.rule = RULES[inp.id % len(RULES)]
         res.stage = "lower"
         config = LowerConfig(sample_points={k: np.asarray(v, float) for k, v in means.items()})
