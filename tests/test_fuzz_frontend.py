@@ -40,7 +40,13 @@ def describe(inp: fc.Input, res: fc.Result) -> str:
             f"{inp.data[:300]!r}\n{res.detail[-1500:]}")
 
 
-def run(inp: fc.Input, mirror: Path, deep: bool = True, seconds: float = 10.0) -> fc.Result:
+# Twice the bench's CPU limit. Twice, one input failed a run here and passed when it was run
+# again, once while the bench's workers took both cores: the same work takes more CPU time on
+# a busy machine. A real hang still ends, and the bench keeps its 10 s limit.
+CPU_LIMIT = 20.0
+
+
+def run(inp: fc.Input, mirror: Path, deep: bool = True, seconds: float = CPU_LIMIT) -> fc.Result:
     return fc.check(inp, mirror, fc.Limits(seconds=seconds, deep=deep))
 
 
