@@ -109,14 +109,26 @@ class Limits:
         return self.seconds + self.seconds_per_mb * size / 1e6
 
     def most_seconds_for(self, inp: Input | None = None) -> float:
-        """The CPU limit of an input (of no size if None) whose DAG is lowered at the largest
-        size lowered."""
+        """The most CPU time an input (of no size if None) can be given, whatever its DAG:
+        the wall-clock watchdog's allowance. The deep stages' share is that of a lowered DAG
+        of the largest size lowered, or of an unlowered one of 200,000 nodes (150,000 steps
+        of vec4 lanes), whichever is more."""
         base = self.seconds if inp is None else self.seconds_for(inp)
-        # the wall-clock watchdog's allowance: a lowered DAG of the largest size lowered, or
-        # an unlowered one of 200,000 nodes (150,000 steps, vec4 lanes), whichever is more
-        deep = max((LOWER_SECONDS_PER_NODE + DEEP_SECONDS_PER_NODE) * MAX_LOWER_NODES,
-                   DEEP_SECONDS_PER_NODE * 200_000)
+        deep = max(deep_seconds(MAX_LOWER_NODES), deep_seconds(200_000))
         return base + (deep if self.deep else 0.0)
+
+    def describe(self) -> str:
+        """The limit in words, for --help and the summary (after the base seconds)."""
+        return (f"plus {self.seconds_per_mb:g} s per MB of input, plus "
+                f"{DEEP_SECONDS_PER_NODE * 1e3:g} ms per DAG node past check and "
+                f"{LOWER_SECONDS_PER_NODE * 1e3:g} ms more if it is lowered")
+
+
+def deep_seconds(nodes: int) -> float:
+    """CPU time the stages after `shd check` get for a DAG of `nodes` nodes: linear in it,
+    more if it is small enough to be lowered."""
+    lowered = nodes <= MAX_LOWER_NODES
+    return nodes * (DEEP_SECONDS_PER_NODE + (LOWER_SECONDS_PER_NODE if lowered else 0.0))
 
 
 # ---- writing the input where its imports resolve ------------------------------------------
@@ -489,12 +501,10 @@ def _deep(inp: Input, path: Path, res: Result, checked, modules) -> None:
         return
     res.nodes = len(dag)
     smoothed = []
-    lowered = res.nodes <= MAX_LOWER_NODES
     left, _ = signal.getitimer(signal.ITIMER_PROF)
     if left > 0.0:  # the CPU limit grows with the DAG (linearly)
-        per_node = DEEP_SECONDS_PER_NODE + (LOWER_SECONDS_PER_NODE if lowered else 0.0)
-        signal.setitimer(signal.ITIMER_PROF, left + per_node * res.nodes)
-    if lowered:
+        signal.setitimer(signal.ITIMER_PROF, left + deep_seconds(res.nodes))
+    if res.nodes <= MAX_LOWER_NODES:
         res.rule = RULES[inp.id % len(RULES)]
         res.stage = "lower"
         config = LowerConfig(sample_points={k: np.asarray(v, float) for k, v in means.items()})

@@ -40,7 +40,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from fuzz_check import (DEEP_SECONDS_PER_NODE, LOWER_SECONDS_PER_NODE, MAX_LOWER_NODES, ROOT, Input, Limits, Result, check, hang_site,  # noqa: E402
+from fuzz_check import (MAX_LOWER_NODES, ROOT, Input, Limits, Result, check, hang_site,  # noqa: E402
                         make_mirror)
 
 RECYCLE_AFTER = 1500  # inputs per worker before a fresh one (caches stay small)
@@ -373,9 +373,8 @@ def write_summary(dest: Path, data: dict) -> None:
         f"- command: `{data['command']}`", f"- commit: {data['commit']}",
         f"- machine: {data['machine']}", f"- date: {data['date']}",
         f"- seed {data['seed']}, {data['jobs']} worker processes, limits per input: "
-        f"{data['limits']['seconds']} s of CPU time plus {data['limits']['seconds_per_mb']:g} s per MB of input, plus "
-        f"{DEEP_SECONDS_PER_NODE * 1e3:g} ms per DAG node past check and {LOWER_SECONDS_PER_NODE * 1e3:g} ms more "
-        f"if it is lowered (a worker is "
+        f"{data['limits']['seconds']} s of CPU time "
+        f"{Limits(**data['limits']).describe()} (a worker is "
         f"killed after {data['wall_limit_seconds']:.0f} s of wall time, likewise), address space {data['as_limit_mb']:.0f} MB, "
         f"RSS {data['limits']['max_rss_mb']:.0f} MB",
         f"- wall time: {data['wall_seconds'] / 60:.1f} min ({t['inputs'] / data['wall_seconds']:.1f} "
@@ -440,10 +439,8 @@ def parse_args(argv=None):
     p.add_argument("--hypothesis-share", type=float, default=0.2,
                    help="fraction of inputs from the hypothesis program strategy (default 0.2)")
     p.add_argument("--timeout", type=float, default=10.0,
-                   help="CPU seconds per input before it counts as a hang (default 10), "
-                   f"plus {Limits().seconds_per_mb:g} s per MB of input and "
-                   f"{DEEP_SECONDS_PER_NODE * 1e3:g} ms per DAG node past check and "
-                   f"{LOWER_SECONDS_PER_NODE * 1e3:g} ms more if it is lowered")
+                   help=f"CPU seconds per input before it counts as a hang (default 10), "
+                   f"{Limits().describe()}")
     p.add_argument("--max-rss-mb", type=float, default=1500.0,
                    help="a worker's peak RSS above this fails the input (default 1500)")
     p.add_argument("--as-limit-mb", type=float, default=4096.0,
