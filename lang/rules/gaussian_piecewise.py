@@ -227,7 +227,7 @@ def pow_rule(ctx: NodeCtx) -> Stat:
     by the adaptive box and exp's Gaussian moments (an approximation)."""
     x, y = ctx.args
     p = ctx.arg_const(1)
-    if p is not None and math.isfinite(p) and p == int(p) and 0 <= p <= MAX_EXACT_POWER:
+    if p is not None and 0 <= p <= MAX_EXACT_POWER and p == int(p):  # false for inf, NaN
         from .gaussian_arith import power_of_known
 
         known = power_of_known(ctx, ctx.node.args[0], int(p))
