@@ -16,12 +16,13 @@ from __future__ import annotations
 
 import hashlib
 import os
-import shutil
 import signal
 import subprocess
 import tempfile
 from functools import lru_cache
 from pathlib import Path
+
+from shd_lang.fileio import EXECUTABLE_MODE, atomic_path, atomic_write
 
 BUILD_VERSION = 1
 PRELUDE = Path(__file__).with_name("prelude.h")
@@ -113,15 +114,17 @@ def build(source: str, flags=FLAGS, cc: str = CC) -> Path:
         return lib
     if os.environ.get("SHD_FORBID_COMPILE"):
         raise BuildError(f"compilation forbidden by SHD_FORBID_COMPILE (cache miss {key})")
-    with tempfile.TemporaryDirectory(prefix="shd-cc-", dir=out_dir) as tmp:
+    # The library is linked under a temporary name and renamed into place (atomic: a
+    # concurrent builder of the same key is harmless), with the mode the linker would give
+    # it, 0o777 less the umask.
+    with tempfile.TemporaryDirectory(prefix="shd-cc-", dir=out_dir) as tmp, \
+            atomic_path(lib, mode=EXECUTABLE_MODE) as tmp_lib:
         c_file = Path(tmp) / f"shd-{key}.c"
         c_file.write_text(source)
-        tmp_lib = Path(tmp) / "out.so"
         cmd = [cc, *flags, "-I", str(PRELUDE.parent), str(c_file), "-o", str(tmp_lib), *LIBS]
         returncode, stderr = _run_compiler(cmd, COMPILE_TIMEOUT)
         if returncode != 0:
             kept = out_dir / f"failed-{key}.c"
-            shutil.copyfile(c_file, kept)
+            atomic_write(kept, source)
             raise BuildError(f"gcc failed with exit code {returncode}", stderr, kept)
-        os.replace(tmp_lib, lib)  # atomic: a concurrent builder of the same key is harmless
     return lib

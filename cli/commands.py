@@ -13,6 +13,7 @@ from pathlib import Path
 from shd_lang.compile import check_file, compile_file
 from shd_lang.dag import Dag
 from shd_lang.diagnostics import InputError, InternalError
+from shd_lang.fileio import atomic_write
 from shd_lang.interp import evaluate
 from shd_lang.rules.lower import LowerConfig, lower
 from shd_lang.rules import registry
@@ -236,26 +237,11 @@ def cmd_emit_c(args) -> int:
             raise InputError(f"--varying names no parameter of '{dag.entry}': {', '.join(unknown)}")
     out = check_output(Path(args.output), "-o", [args.file, args.schedule, *program_files(dag)])
     source, layout = emit(dag, varying)
-    write_text_atomic(out, source)
+    atomic_write(out, source)
     print(f"wrote {args.output}: {len(source.splitlines())} lines, {len(dag)} nodes, "
           f"{len(layout.varying)} varying + {len(layout.uniform)} uniform input lanes, "
           f"{layout.outputs} outputs")
     return 0
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    import os
-    import tempfile
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".shd-", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def cmd_rules(args) -> int:

@@ -1,14 +1,14 @@
 """Reading and writing images with OpenImageIO: 8-bit PNG (values clamped to [0, 1], as
-they stand: they are already display-encoded) and float EXR. Writes are atomic."""
+they stand: they are already display-encoded) and float EXR. Writes are atomic
+(shd_lang.fileio)."""
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from shd_lang.diagnostics import InputError
+from shd_lang.fileio import atomic_path
 
 SUFFIXES = (".png", ".exr")
 
@@ -34,18 +34,12 @@ def write_image(path: Path, rgb: np.ndarray) -> None:
         data = rgb.astype(np.float32)
         fmt = oiio.FLOAT
     data = np.ascontiguousarray(data)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".shd-", suffix=suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        out = oiio.ImageOutput.create(tmp)
+    with atomic_path(path) as tmp:
+        out = oiio.ImageOutput.create(str(tmp))
         spec = oiio.ImageSpec(data.shape[1], data.shape[0], data.shape[2], fmt)
-        if out is None or not out.open(tmp, spec) or not out.write_image(data) or not out.close():
+        if out is None or not out.open(str(tmp), spec) or not out.write_image(data) \
+                or not out.close():
             raise InputError(f"cannot write '{path}': {oiio.geterror() or 'unknown error'}")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def read_image(path: Path) -> np.ndarray:

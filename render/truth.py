@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 from shd_lang.dag import Dag
+from shd_lang.fileio import atomic_path
 
 from .frame import STREAM_GT, Frame, render, stream_seed, supersampled_program
 
@@ -46,12 +46,5 @@ def ground_truth(dag: Dag, frame: Frame, samples: int = 1000, backend: str = "c"
 def save_npy(path: Path, array: np.ndarray) -> None:
     """Write an .npy file atomically (a temporary name in the same folder, then a rename), so
     concurrent writers and readers of the cache never see half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".shd-", suffix=".npy", dir=path.parent)
-    os.close(fd)
-    try:
-        np.save(tmp, array)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        np.save(f, array)

@@ -11,6 +11,8 @@ import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from shd_lang.fileio import atomic_write
+
 from .pareto import frontier
 
 FAIL_TIME, FAIL_ERROR = 1e6, 1e4
@@ -78,8 +80,8 @@ class Archive:
                 raise ValueError(f"{self.path}:{k + 1}: not an archive record ({exc})") from None
             self._index(rec)
         if self.warnings:  # rewrite without the torn line, so appends start on a fresh line
-            self.path.write_text("".join(json.dumps(r.to_json(), sort_keys=True) + "\n"
-                                         for r in self.records))
+            atomic_write(self.path, "".join(json.dumps(r.to_json(), sort_keys=True) + "\n"
+                                            for r in self.records))
 
     def _index(self, rec: Record) -> None:
         self.records.append(rec)

@@ -4,11 +4,10 @@ SS_N, the plain shader and the noise floor (BENCHMARK.md §9.1)."""
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 
 from shd_lang.diagnostics import InputError
+from shd_lang.fileio import atomic_path
 
 NOISE_FLOOR = 0.01
 
@@ -134,13 +133,5 @@ def plot_time_error(frontier: dict, path: Path) -> None:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper right", fontsize=8)
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".shd-", suffix=".png", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png")
-        os.chmod(tmp, 0o644)  # mkstemp makes it private
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)

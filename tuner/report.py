@@ -9,12 +9,11 @@ from __future__ import annotations
 import html
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from urllib.parse import quote
 
 from shd_lang.diagnostics import InputError
+from shd_lang.fileio import atomic_write
 
 from .plot import NOISE_FLOOR, plot_time_error, title_of
 from .rule_usage import gene_shares, rule_usage, usage_table_html, usage_table_markdown
@@ -46,10 +45,10 @@ def write_report(dir: Path) -> Path:
         plot_error = str(e)
 
     usage = usage_of(data)
-    write_text_atomic(dir / USAGE_NAME, json.dumps(usage, indent=2, ensure_ascii=False) + "\n")
-    write_text_atomic(dir / USAGE_MD_NAME, usage_markdown(data, usage))
+    atomic_write(dir / USAGE_NAME, json.dumps(usage, indent=2, ensure_ascii=False) + "\n")
+    atomic_write(dir / USAGE_MD_NAME, usage_markdown(data, usage))
     out = dir / REPORT_NAME
-    write_text_atomic(out, render_html(data, usage, dir, plot_error))
+    atomic_write(out, render_html(data, usage, dir, plot_error))
     return out
 
 
@@ -569,19 +568,3 @@ def render_html(data: dict, usage: dict, dir: Path, plot_error: str | None = Non
             "</head>\n<body>\n" + "\n".join(body)
             + f'\n<p class="note">Written from {esc(FRONTIER_NAME)} (version '
               f"{esc(data.get('version'))}).</p>\n</body>\n</html>\n")
-
-
-# ---------------------------------------------------------------------------------------------
-
-def write_text_atomic(path: Path, text: str) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".shd-", suffix=path.suffix, dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; a report is for reading
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)

@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import os
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Protocol
 
 from shd_lang.diagnostics import InputError
+from shd_lang.fileio import atomic_write
 from shd_lang.rules.lower import lower
 from shd_lang.scene import Scene, compile_scene
 from shd_render.frame import STREAM_SS, stream_seed, supersampled_program
@@ -118,9 +118,7 @@ def _check_dir(out: Path, identity: dict) -> dict:
 
 
 def _write_json(path: Path, data) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=1, sort_keys=True, allow_nan=False) + "\n")
-    os.replace(tmp, path)
+    atomic_write(path, json.dumps(data, indent=1, sort_keys=True, allow_nan=False) + "\n")
 
 
 def _require_report_tools() -> None:
@@ -300,7 +298,7 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
                 genome = parse_genome(r.genome)
                 schedule = problem.space.schedule(genome)
                 path = sched_dir / f"{name}-{rid}.json"
-                path.write_text(schedule.dumps() + "\n")
+                atomic_write(path, schedule.dumps() + "\n")
                 prog = lower(dag, schedule, problem.sigmas, problem.lower_config()).dag
                 programs[(name, rid)] = prog
                 fams, rhos = family_counts(genome, problem.space)

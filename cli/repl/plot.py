@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from shd_lang.fileio import atomic_path
 from shd_lang.interp import evaluate
 from shd_lang.types import BOOL, FLOAT
 
@@ -58,16 +59,13 @@ def plot(session: Session, last: Expression, name: str, lo: float, hi: float, pa
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp.png")
     try:
-        fig.savefig(tmp)
-        tmp.replace(out)
+        with atomic_path(out) as tmp:
+            fig.savefig(tmp, format="png")
     except OSError as exc:
         raise ReplError(f"cannot write '{path}': {exc.strerror or exc}") from None
     finally:
         plt.close(fig)
-        if tmp.exists():
-            tmp.unlink()
     errs = []
     for label in PLOTTED:
         r = rows.get(label)
