@@ -30,6 +30,8 @@ sys.path.insert(0, str(HERE))
 import suite_metrics as M  # noqa: E402
 from suite_common import Combo, finished  # noqa: E402
 
+from shd_lang.fileio import atomic_write  # noqa: E402
+
 
 def uses_mc(data: dict) -> bool:
     return any((r.get("genes") or {}).get("mc") for r in data.get("ours", []))
@@ -217,8 +219,8 @@ def main(argv=None) -> int:
         if args.note:
             prov += ["", args.note]
         args.summary.mkdir(parents=True, exist_ok=True)
-        (args.summary / "README.md").write_text(summary(rows, prov))
-        (args.summary / "summary.json").write_text(json.dumps(rows, indent=1) + "\n")
+        atomic_write(args.summary / "README.md", summary(rows, prov))
+        atomic_write(args.summary / "summary.json", json.dumps(rows, indent=1) + "\n")
         print(f"wrote {args.summary / 'README.md'}")
     return 0
 

@@ -43,6 +43,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from fuzz_check import (MAX_LOWER_NODES, ROOT, Input, Limits, Result, check, hang_site,  # noqa: E402
                         make_mirror)
 
+from shd_lang.fileio import atomic_write  # noqa: E402
+
 RECYCLE_AFTER = 1500  # inputs per worker before a fresh one (caches stay small)
 
 
@@ -310,9 +312,9 @@ class Tally:
             return
         d = self.out / "failures" / f"{number:04d}"
         d.mkdir(parents=True, exist_ok=True)
-        (d / f"input-{inp.id}.json").write_text(json.dumps(
+        atomic_write(d / f"input-{inp.id}.json", json.dumps(
             {"input": input_to_json(inp), "result": asdict(res)}, indent=1))
-        (d / f"input-{inp.id}.shd").write_bytes(inp.data)
+        atomic_write(d / f"input-{inp.id}.shd", inp.data)
 
     def line(self, elapsed: float, total: int | None) -> str:
         rate = self.n / elapsed if elapsed > 0 else 0.0
@@ -363,7 +365,7 @@ def git_commit() -> str:
 
 def write_summary(dest: Path, data: dict) -> None:
     dest.mkdir(parents=True, exist_ok=True)
-    (dest / "summary.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
+    atomic_write(dest / "summary.json", json.dumps(data, indent=1, default=str) + "\n")
     t = data["tally"]
     o = t["outcomes"]
     lines = [
@@ -424,7 +426,7 @@ def write_summary(dest: Path, data: dict) -> None:
     for s in t["slowest"]:
         lines.append(f"| {s['cpu_seconds']} | {s['seconds']} | {s['id']} | {s['kind']} | "
                      f"{s['origin']} |")
-    (dest / "README.md").write_text("\n".join(lines) + "\n")
+    atomic_write(dest / "README.md", "\n".join(lines) + "\n")
 
 
 # ---- the command -----------------------------------------------------------------------------
@@ -502,7 +504,7 @@ def main(argv=None) -> int:
             "seed": args.seed, "jobs": args.jobs, "limits": asdict(limits),
             "as_limit_mb": args.as_limit_mb, "wall_limit_seconds": wall_limit(limits),
             "wall_seconds": wall, "tally": tally.as_json()}
-    (args.out / "results.json").write_text(json.dumps(data, indent=1, default=str) + "\n")
+    atomic_write(args.out / "results.json", json.dumps(data, indent=1, default=str) + "\n")
     print(f"wrote {args.out / 'results.json'}")
     if args.summary:
         write_summary(args.summary, data)

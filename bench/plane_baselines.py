@@ -23,6 +23,7 @@ import numpy as np
 from shd_backend_c.build import FLAGS, compiler_version
 from shd_backend_c.compile import compile_dag
 from shd_backend_c.measure import Job, MeasurePool
+from shd_lang.fileio import atomic_write
 from shd_lang.scene import PARALLAX, Scene, compile_scene
 from shd_render.errors import rmse
 from shd_render.frame import STREAM_SS, Frame, render, stream_seed, supersampled_program
@@ -79,7 +80,7 @@ def main() -> None:
     meta = {"commit": commit, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
             "command": "python bench/plane_baselines.py", "machine": machine,
             "frame": "plane, parallax none, path 1, t = 0, 480x320; ground truth 1000 samples"}
-    (out / "plane_baselines.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    atomic_write(out / "plane_baselines.json", json.dumps({"meta": meta, "rows": rows}, indent=1))
     lines = ["# Plane baselines (issue 5)", "",
              f"Commit `{commit}`, {meta['date']}, `{meta['command']}`.",
              f"Machine: {machine['cpu']}, {machine['cores']} cores; {machine['compiler']}; "
@@ -95,7 +96,7 @@ def main() -> None:
                      f"{r['plain_rmse']:.4f} | " + " | ".join(
                          f"{r['ss'][n]['rmse']:.4f} ({r['ss'][n]['ms_1t']:.0f})" for n in SS)
                      + f" | {gt} |")
-    (out / "plane_baselines.md").write_text("\n".join(lines) + "\n")
+    atomic_write(out / "plane_baselines.md", "\n".join(lines) + "\n")
     contact_sheet(out / "plane_contact_sheet.png", frame, args.contact_samples)
     print(f"wrote {out}/plane_baselines.md, .json and plane_contact_sheet.png")
 

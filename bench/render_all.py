@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from shd_lang.fileio import atomic_write
 from shd_lang.scene import GEOMETRIES, PARALLAX, Scene, compile_scene
 from shd_render.frame import Frame, render
 
@@ -48,7 +49,7 @@ def main() -> None:
                              f"| {cover:.3f} |")
                 print(lines[-1], flush=True)
     lines += ["", f"{63 - bad} of 63 programs finite on every pixel of both paths."]
-    Path(args.out).write_text("\n".join(lines) + "\n")
+    atomic_write(Path(args.out), "\n".join(lines) + "\n")
     print(lines[-1])
 
 

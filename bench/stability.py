@@ -32,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
+from shd_lang.fileio import atomic_write
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests" / "rules"))
 
@@ -235,8 +237,8 @@ def write_summary(out: dict, args, command: str, directory: Path) -> None:
     summary = {**meta, "points_per_op": raw["points_per_op"], "tallies": raw["tallies"],
                "remaining_findings": raw["findings"],
                "baseline_tallies": base or None}
-    (directory / "summary.json").write_text(json.dumps(_json_safe(summary), indent=1,
-                                                       sort_keys=True) + "\n")
+    atomic_write(directory / "summary.json",
+                 json.dumps(_json_safe(summary), indent=1, sort_keys=True) + "\n")
     by_op: dict = {}
     for (op, rule), t in tallies.items():
         by_op.setdefault(op, {})[rule] = t
@@ -356,7 +358,7 @@ def write_summary(out: dict, args, command: str, directory: Path) -> None:
             seen.add(key)
             n = sum(1 for g in dis if (g.sig, g.rule) == key)
             lines.append(f"- {n} x {f.line()}")
-    (directory / "README.md").write_text("\n".join(lines) + "\n")
+    atomic_write(directory / "README.md", "\n".join(lines) + "\n")
 
 
 def print_totals(out: dict) -> None:
@@ -379,7 +381,8 @@ def main(argv=None) -> int:
     print_totals(out)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(_json_safe(raw_json(out)), indent=1, sort_keys=True) + "\n")
+        atomic_write(args.json,
+                     json.dumps(_json_safe(raw_json(out)), indent=1, sort_keys=True) + "\n")
     if args.summary:
         write_summary(out, args, command, args.summary)
         print(f"wrote {args.summary / 'README.md'} and {args.summary / 'summary.json'}")

@@ -27,8 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +42,8 @@ from matplotlib.image import imread  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 from matplotlib.ticker import FuncFormatter, NullFormatter  # noqa: E402
+
+from shd_lang.fileio import atomic_path, atomic_write  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import suite_common  # noqa: E402
@@ -196,27 +196,16 @@ def fmt_error(e: float | None) -> str:
 
 def save_figure(fig: Figure, path: Path) -> None:
     """Save (PNG, or JPEG for a .jpg path) under a temporary name, then move it over `path`."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        fmt = path.suffix.lstrip(".").lower()
-        extra = {"pil_kwargs": {"quality": JPEG_QUALITY}} if fmt == "jpg" else {}
+    fmt = path.suffix.lstrip(".").lower()
+    extra = {"pil_kwargs": {"quality": JPEG_QUALITY}} if fmt == "jpg" else {}
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, format=fmt, dpi=DPI, **extra)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     print(f"wrote {path}")
 
 
 def copy_file(src: Path, path: Path) -> None:
     """Copy under a temporary name, then move it over `path`."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        shutil.copyfile(src, tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    atomic_write(path, src.read_bytes())
     print(f"wrote {path}")
 
 

@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import shutil
 import statistics
 import sys
 import time
@@ -26,6 +24,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import paper_numbers as paper  # noqa: E402
 import suite_metrics as m  # noqa: E402
 from suite_common import Combo, finished, named_set  # noqa: E402
+
+from shd_lang.fileio import atomic_write  # noqa: E402
 
 FAMILIES = ("dorn", "gaussian", "mc", "exact")
 
@@ -349,16 +349,10 @@ def copy_runs(outs_rows: list[tuple[Path, Combo]], dest: Path) -> dict[str, dict
         d.mkdir(parents=True, exist_ok=True)
         for name in ("frontier.json", "tune.json", "rule_usage.json", "rule_usage.md"):
             if (src / name).is_file():
-                shutil.copyfile(src / name, d / name)
+                atomic_write(d / name, (src / name).read_bytes())
         if (src / "rule_usage.json").is_file():
             usage[c.name] = json.loads((src / "rule_usage.json").read_text())
     return usage
-
-
-def write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def main(argv=None) -> int:
@@ -396,8 +390,9 @@ def main(argv=None) -> int:
     text = provenance(rows, outs, args.note) + head + figure5_section(rows) + \
         path2_section(rows) + rules_section(rows, usage) + search_section(rows) + \
         transfer_section(outs) + figures_section(rows, dest)
-    write(dest / "README.md", "\n".join(text) + "\n")
-    write(dest / "summary.json", json.dumps(summary, indent=1, sort_keys=True, default=str) + "\n")
+    atomic_write(dest / "README.md", "\n".join(text) + "\n")
+    atomic_write(dest / "summary.json",
+                 json.dumps(summary, indent=1, sort_keys=True, default=str) + "\n")
     print(f"wrote {dest / 'README.md'} and {dest / 'summary.json'} ({len(rows)} combinations)")
     return 0
 

@@ -46,6 +46,7 @@ from suite_metrics import best_at_time, frontier_star  # noqa: E402
 
 from shd_lang.dag import Dag  # noqa: E402
 from shd_lang.diagnostics import ShdError  # noqa: E402
+from shd_lang.fileio import atomic_write  # noqa: E402
 from shd_lang.loader import STDLIB  # noqa: E402
 from shd_tuner.genome import (FAMILIES, Gene, GeneSpace, Genome, genome_key,  # noqa: E402
                               parse_genome)
@@ -373,9 +374,8 @@ def write_result(out: Path, pair: Pair, rows: list[dict], command: str, machine:
               "command": command, "machine": machine,
               "date": time.strftime("%Y-%m-%d %H:%M:%S %Z")}
     path = out / "transfer" / pair.filename
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(finite(result), indent=1, sort_keys=True, allow_nan=False) + "\n")
-    tmp.replace(path)
+    atomic_write(path,
+                 json.dumps(finite(result), indent=1, sort_keys=True, allow_nan=False) + "\n")
     return path
 
 

@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 from pathlib import Path
+
+from shd_lang.fileio import atomic_write
 
 
 def _f(v, fmt="{:.4f}") -> str:
@@ -67,7 +68,7 @@ def section(d: Path, plots: Path | None) -> list[str]:
             f"error ≤ E(SS_N))): {sp}.", ""]
     if plots is not None:
         target = plots / f"{name}_{scene['geometry']}_{scene['parallax']}_time_error.png"
-        shutil.copyfile(d / "time_error.png", target)
+        atomic_write(target, (d / "time_error.png").read_bytes())
         out += [f"![time vs error]({target.name})", ""]
     return out
 
@@ -91,7 +92,7 @@ def main() -> None:
         if not (d / "frontier.json").is_file():
             sys.exit(f"{d}: no frontier.json (not a finished shd tune directory)")
         lines += section(d, args.output.parent)
-    args.output.write_text("\n".join(lines) + "\n")
+    atomic_write(args.output, "\n".join(lines) + "\n")
     print(f"wrote {args.output}")
 
 
