@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from shd_lang.diagnostics import InternalError
+
 from .emit import ABI_VERSION, ENTRY, Layout
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
@@ -57,7 +59,7 @@ class Program:
                      _ptr(uniform if uniform.size else dummy), _ptr(out if out.size else dummy),
                      int(point0), int(threads))
         if rc != 0:
-            raise RuntimeError(f"{ENTRY} returned {rc}")
+            raise InternalError(f"{ENTRY} returned {rc}; the generated code only returns 0")
         return out
 
 

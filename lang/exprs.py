@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 from . import syntax as S
 from .builtins import BUILTINS, select_values
-from .diagnostics import Note, Span
+from .diagnostics import InternalError, Note, Span
 from .types import BOOL, BY_NAME, FLOAT, INT, Type, int_fits, is_floaty, vec_of
 from .values import ERR, Value, as_float, int_value, is_constant, lanewise
 
@@ -105,7 +105,7 @@ class ExprChecker:
                 return self.member(args[0], e.field, e.field_span)
             case S.Index():
                 return self.index(args[0], args[1], e.index.span)
-        raise AssertionError(f"unknown expression {type(e).__name__}")
+        raise InternalError(f"unknown expression {type(e).__name__}")
 
     # ---- operators -----------------------------------------------------------------------
     def unary(self, e: S.Unary, v: Value) -> Value:

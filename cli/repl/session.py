@@ -16,7 +16,8 @@ import numpy as np
 
 from shd_lang import syntax as S
 from shd_lang.dag import Dag
-from shd_lang.diagnostics import CompileError, Diagnostic, InputError, SourceMap, Span
+from shd_lang.diagnostics import (CompileError, Diagnostic, InputError, InternalError, SourceMap,
+                                  Span)
 from shd_lang.interp import evaluate
 from shd_lang.loader import load_program, read_source
 from shd_lang.ops import OPS
@@ -188,7 +189,7 @@ class Session:
                 self.sources.add(file, text)
                 raise CompileError([_unwrap(d, file, text) for d in exc.diagnostics],
                                    self.sources) from None
-        raise AssertionError("unreachable")
+        raise InternalError("the expression's type was not settled in two tries")
 
     def constant(self, text: str, file: str) -> tuple[Type, tuple[float, ...]]:
         """Value of a constant expression (a declaration's mean or sigma)."""
@@ -200,7 +201,8 @@ class Session:
     # ---- declarations ------------------------------------------------------------------------
     def declare(self, text: str, file: str) -> Input:
         m = _DECL.match(text)
-        assert m, text
+        if m is None:
+            raise InternalError(f"declare() was given a line that is not a declaration: {text!r}")
         name, op, rest = m.groups()
         if not rest:
             raise ReplError(f"'{name} {op}' needs a value, e.g. {name} ~ 0.3 ± 0.25")

@@ -19,7 +19,7 @@ from typing import Mapping
 import numpy as np
 
 from ..dag import Dag, DagBuilder, Node, NodeId
-from ..diagnostics import CompileError, Diagnostic, Note
+from ..diagnostics import CompileError, Diagnostic, InternalError, Note
 from ..frag import F, add, fmax, mul, sqrt, where
 from . import registry
 from .mc import build_region, mc_groups
@@ -158,7 +158,7 @@ class Lowerer:
             return r * a.sigma * c.sigma
         if rho == "sampled":
             return self.sampled_rho(ctx.nid, i, j) * a.sigma * c.sigma
-        raise AssertionError(rho)
+        raise InternalError(f"unknown rho {rho!r}")
 
     def sampled_rho(self, nid: NodeId, i: int, j: int) -> float:
         from .sampled import estimate_correlations
@@ -261,7 +261,7 @@ class Lowerer:
                 if pending[w] == 0:
                     ready.append(w)
         if len(out) != len(order):
-            raise AssertionError("mc groups are not convex")
+            raise InternalError("mc groups are not convex")
         return out
 
     def _lower_group(self, g: int, groups: dict[NodeId, int], done: set[int]) -> None:
