@@ -2,8 +2,10 @@
 
 A row holds the op's name, its argument and result kinds ("f" float lane, "b" bool lane,
 "T" whatever kind the matching branch has), its numpy meaning (double precision, elementwise;
-bool lanes are 0.0/1.0) and its domain (where it is undefined, for the compact-kernel rules).
-The numpy meaning *is* the language's semantics; the C backend is tested against it.
+bool lanes are 0.0/1.0), its partial derivatives (for the rules that need gradients), whether
+it is internal, and its C expression. The numpy meaning *is* the language's semantics; the C
+backend is tested against it. Where an op is undefined is known by the rules that care (the
+compact-kernel rules' distance to the nearest undefined point, lang/rules/compact.py).
 
 Degenerate cases are defined here, not left to the platform:
 - min(x, y) = y < x ? y : x and max(x, y) = x < y ? y : x (GLSL's definitions; with a NaN
@@ -34,9 +36,6 @@ class Op:
     args: tuple[str, ...]  # kinds: "f", "b", "T"
     result: str  # "f", "b" or "T"
     fn: Callable[..., Array] | None  # None for leaves (const, input)
-    doc: str
-    domain: str = "all reals"  # where the op is defined; compact-kernel rules read this
-    smooth: bool = True  # False for ops the smoother must pass through unchanged (hmax, hmin)
     # d(i, args, out) -> the partial derivative in argument i, built from `F` values (see
     # lang/frag.py) or a float; 0.0 where it is zero almost everywhere.
     d: Callable | None = None
@@ -83,145 +82,138 @@ LN2 = math.log(2.0)
 _TWO_OVER_SQRT_PI = 2.0 / math.sqrt(math.pi)
 
 
-def _first(i, yes, no=0.0):
-    return yes if i == 0 else no
-
-
 def _sel(c, a, b):
     """select(c, a, b) on F values (the derivative of a piecewise op picks a piece)."""
     return c.ap("select", a, b)
 
 
 _ROWS: list[Op] = [
-    Op("const", (), "T", None, "a literal or folded constant (attr: value)"),
-    Op("input", (), "T", None, "one lane of an entry-function parameter (attrs: name, lane)"),
-    Op("neg", ("f",), "f", np.negative, "-x", d=lambda i, a, o: -1.0,
+    Op("const", (), "T", None),  # a literal or folded constant (attrs: its value)
+    Op("input", (), "T", None),  # one lane of an entry-function parameter (attrs: name, lane)
+    Op("neg", ("f",), "f", np.negative, d=lambda i, a, o: -1.0,
        c="(-{0})"),
-    Op("add", ("f", "f"), "f", np.add, "x + y", d=lambda i, a, o: 1.0,
+    Op("add", ("f", "f"), "f", np.add, d=lambda i, a, o: 1.0,
        c="({0} + {1})"),
-    Op("sub", ("f", "f"), "f", np.subtract, "x - y", d=lambda i, a, o: 1.0 if i == 0 else -1.0,
+    Op("sub", ("f", "f"), "f", np.subtract, d=lambda i, a, o: 1.0 if i == 0 else -1.0,
        c="({0} - {1})"),
-    Op("mul", ("f", "f"), "f", np.multiply, "x * y", d=lambda i, a, o: a[1 - i],
+    Op("mul", ("f", "f"), "f", np.multiply, d=lambda i, a, o: a[1 - i],
        c="({0} * {1})"),
-    Op("div", ("f", "f"), "f", np.divide, "x / y", "y != 0",
+    Op("div", ("f", "f"), "f", np.divide,
        d=lambda i, a, o: 1.0 / a[1] if i == 0 else -o / a[1],
        c="({0} / {1})"),
-    Op("sin", ("f",), "f", np.sin, "sine", d=lambda i, a, o: a[0].ap("cos"),
+    Op("sin", ("f",), "f", np.sin, d=lambda i, a, o: a[0].ap("cos"),
        c="sin({0})"),
-    Op("cos", ("f",), "f", np.cos, "cosine", d=lambda i, a, o: -a[0].ap("sin"),
+    Op("cos", ("f",), "f", np.cos, d=lambda i, a, o: -a[0].ap("sin"),
        c="cos({0})"),
-    Op("tan", ("f",), "f", np.tan, "tangent", "x != pi/2 + k*pi", d=lambda i, a, o: 1.0 + o * o,
+    Op("tan", ("f",), "f", np.tan, d=lambda i, a, o: 1.0 + o * o,
        c="tan({0})"),
-    Op("asin", ("f",), "f", np.arcsin, "arc sine", "-1 <= x <= 1",
+    Op("asin", ("f",), "f", np.arcsin,
        d=lambda i, a, o: ((1.0 - a[0]) * (1.0 + a[0])).ap("inversesqrt"),
        c="asin({0})"),
-    Op("acos", ("f",), "f", np.arccos, "arc cosine", "-1 <= x <= 1",
+    Op("acos", ("f",), "f", np.arccos,
        d=lambda i, a, o: -((1.0 - a[0]) * (1.0 + a[0])).ap("inversesqrt"),
        c="acos({0})"),
-    Op("atan", ("f",), "f", np.arctan, "arc tangent", d=lambda i, a, o: 1.0 / (1.0 + a[0] * a[0]),
+    Op("atan", ("f",), "f", np.arctan, d=lambda i, a, o: 1.0 / (1.0 + a[0] * a[0]),
        c="atan({0})"),
-    Op("atan2", ("f", "f"), "f", np.arctan2, "atan(y, x): angle of (x, y)", "(x, y) != (0, 0)",
+    Op("atan2", ("f", "f"), "f", np.arctan2,  # atan(y, x): the angle of (x, y)
        d=lambda i, a, o: (a[1] if i == 0 else -a[0]) / (a[0] * a[0] + a[1] * a[1]),
        c="atan2({0}, {1})"),
-    Op("exp", ("f",), "f", np.exp, "e^x", d=lambda i, a, o: o,
+    Op("exp", ("f",), "f", np.exp, d=lambda i, a, o: o,
        c="exp({0})"),
-    Op("exp2", ("f",), "f", np.exp2, "2^x", d=lambda i, a, o: o * LN2,
+    Op("exp2", ("f",), "f", np.exp2, d=lambda i, a, o: o * LN2,
        c="exp2({0})"),
-    Op("log", ("f",), "f", np.log, "natural log", "x > 0", d=lambda i, a, o: 1.0 / a[0],
+    Op("log", ("f",), "f", np.log, d=lambda i, a, o: 1.0 / a[0],
        c="log({0})"),
-    Op("log2", ("f",), "f", np.log2, "base-2 log", "x > 0", d=lambda i, a, o: 1.0 / (a[0] * LN2),
+    Op("log2", ("f",), "f", np.log2, d=lambda i, a, o: 1.0 / (a[0] * LN2),
        c="log2({0})"),
-    Op("sqrt", ("f",), "f", np.sqrt, "square root", "x >= 0", d=lambda i, a, o: 0.5 / o,
+    Op("sqrt", ("f",), "f", np.sqrt, d=lambda i, a, o: 0.5 / o,
        c="sqrt({0})"),
-    Op("inversesqrt", ("f",), "f", lambda x: 1.0 / np.sqrt(x), "1/sqrt(x)", "x > 0",
+    Op("inversesqrt", ("f",), "f", lambda x: 1.0 / np.sqrt(x),
        d=lambda i, a, o: -0.5 * o / a[0],
        c="(1.0 / sqrt({0}))"),
-    Op("pow", ("f", "f"), "f", np.power, "x^y", "x > 0, or integer y",
+    Op("pow", ("f", "f"), "f", np.power,
        d=lambda i, a, o: (a[1] * a[0].ap("pow", a[1] - 1.0)) if i == 0 else o * a[0].ap("log"),
        c="pow({0}, {1})"),
-    Op("abs", ("f",), "f", np.abs, "|x|", d=lambda i, a, o: a[0].ap("sign"),
+    Op("abs", ("f",), "f", np.abs, d=lambda i, a, o: a[0].ap("sign"),
        c="fabs({0})"),
-    Op("sign", ("f",), "f", np.sign, "-1, 0 or 1", d=lambda i, a, o: 0.0,
+    Op("sign", ("f",), "f", np.sign, d=lambda i, a, o: 0.0,
        c="shd_sign({0})"),
-    Op("floor", ("f",), "f", np.floor, "largest integer <= x", d=lambda i, a, o: 0.0,
+    Op("floor", ("f",), "f", np.floor, d=lambda i, a, o: 0.0,
        c="floor({0})"),
-    Op("ceil", ("f",), "f", np.ceil, "smallest integer >= x", d=lambda i, a, o: 0.0,
+    Op("ceil", ("f",), "f", np.ceil, d=lambda i, a, o: 0.0,
        c="ceil({0})"),
-    Op("fract", ("f",), "f", lambda x: x - np.floor(x), "x - floor(x)", d=lambda i, a, o: 1.0,
+    Op("fract", ("f",), "f", lambda x: x - np.floor(x), d=lambda i, a, o: 1.0,
        c="shd_fract({0})"),
-    Op("mod", ("f", "f"), "f", _mod, "x - y*floor(x/y) (floored)", "y != 0",
+    Op("mod", ("f", "f"), "f", _mod,
        d=lambda i, a, o: 1.0 if i == 0 else -(a[0] / a[1]).ap("floor"),
        c="shd_mod({0}, {1})"),
-    Op("min", ("f", "f"), "f", _min, "y < x ? y : x",
+    Op("min", ("f", "f"), "f", _min,
        d=lambda i, a, o: _sel(a[1] < a[0], 0.0 if i == 0 else 1.0, 1.0 if i == 0 else 0.0),
        c="shd_min({0}, {1})"),
-    Op("max", ("f", "f"), "f", _max, "x < y ? y : x",
+    Op("max", ("f", "f"), "f", _max,
        d=lambda i, a, o: _sel(a[0] < a[1], 0.0 if i == 0 else 1.0, 1.0 if i == 0 else 0.0),
        c="shd_max({0}, {1})"),
-    Op("hmin", ("f", "f"), "f", _min, "hard min: like min, never blended when smoothing",
-       smooth=False,
+    # hmin, hmax: min and max that smoothing never blends (their one rule, gaussian, passes
+    # the moments of the operand whose mean wins; lang/rules/gaussian_arith.py)
+    Op("hmin", ("f", "f"), "f", _min,
        d=lambda i, a, o: _sel(a[1] < a[0], 0.0 if i == 0 else 1.0, 1.0 if i == 0 else 0.0),
        c="shd_min({0}, {1})"),
-    Op("hmax", ("f", "f"), "f", _max, "hard max: like max, never blended when smoothing",
-       smooth=False,
+    Op("hmax", ("f", "f"), "f", _max,
        d=lambda i, a, o: _sel(a[0] < a[1], 0.0 if i == 0 else 1.0, 1.0 if i == 0 else 0.0),
        c="shd_max({0}, {1})"),
     Op("clamp", ("f", "f", "f"), "f", lambda x, lo, hi: _min(_max(x, lo), hi),
-       "min(max(x, lo), hi)", d=lambda i, a, o: _clamp_d(i, a),
+       d=lambda i, a, o: _clamp_d(i, a),
        c="shd_min(shd_max({0}, {1}), {2})"),
-    Op("step", ("f", "f"), "f", _step, "step(edge, x) = x < edge ? 0 : 1", d=lambda i, a, o: 0.0,
+    Op("step", ("f", "f"), "f", _step, d=lambda i, a, o: 0.0,
        c="shd_step({0}, {1})"),
-    Op("smoothstep", ("f", "f", "f"), "f", _smoothstep, "Hermite step between e0 and e1",
+    Op("smoothstep", ("f", "f", "f"), "f", _smoothstep,
        d=lambda i, a, o: _smoothstep_d(i, a),
        c="shd_smoothstep({0}, {1}, {2})"),
-    Op("lt", ("f", "f"), "b", lambda x, y: _b(x < y), "x < y", d=lambda i, a, o: 0.0,
+    Op("lt", ("f", "f"), "b", lambda x, y: _b(x < y), d=lambda i, a, o: 0.0,
        c="({0} < {1} ? 1.0 : 0.0)"),
-    Op("le", ("f", "f"), "b", lambda x, y: _b(x <= y), "x <= y", d=lambda i, a, o: 0.0,
+    Op("le", ("f", "f"), "b", lambda x, y: _b(x <= y), d=lambda i, a, o: 0.0,
        c="({0} <= {1} ? 1.0 : 0.0)"),
-    Op("gt", ("f", "f"), "b", lambda x, y: _b(x > y), "x > y", d=lambda i, a, o: 0.0,
+    Op("gt", ("f", "f"), "b", lambda x, y: _b(x > y), d=lambda i, a, o: 0.0,
        c="({0} > {1} ? 1.0 : 0.0)"),
-    Op("ge", ("f", "f"), "b", lambda x, y: _b(x >= y), "x >= y", d=lambda i, a, o: 0.0,
+    Op("ge", ("f", "f"), "b", lambda x, y: _b(x >= y), d=lambda i, a, o: 0.0,
        c="({0} >= {1} ? 1.0 : 0.0)"),
-    Op("eq", ("T", "T"), "b", lambda x, y: _b(x == y), "x == y", d=lambda i, a, o: 0.0,
+    Op("eq", ("T", "T"), "b", lambda x, y: _b(x == y), d=lambda i, a, o: 0.0,
        c="({0} == {1} ? 1.0 : 0.0)"),
-    Op("ne", ("T", "T"), "b", lambda x, y: _b(x != y), "x != y", d=lambda i, a, o: 0.0,
+    Op("ne", ("T", "T"), "b", lambda x, y: _b(x != y), d=lambda i, a, o: 0.0,
        c="({0} != {1} ? 1.0 : 0.0)"),
-    Op("and", ("b", "b"), "b", lambda x, y: _b((x != 0) & (y != 0)), "x && y",
+    Op("and", ("b", "b"), "b", lambda x, y: _b((x != 0) & (y != 0)),
        d=lambda i, a, o: 0.0,
        c="(({0} != 0.0 && {1} != 0.0) ? 1.0 : 0.0)"),
-    Op("or", ("b", "b"), "b", lambda x, y: _b((x != 0) | (y != 0)), "x || y",
+    Op("or", ("b", "b"), "b", lambda x, y: _b((x != 0) | (y != 0)),
        d=lambda i, a, o: 0.0,
        c="(({0} != 0.0 || {1} != 0.0) ? 1.0 : 0.0)"),
-    Op("not", ("b",), "b", lambda x: _b(x == 0), "!x", d=lambda i, a, o: 0.0,
+    Op("not", ("b",), "b", lambda x: _b(x == 0), d=lambda i, a, o: 0.0,
        c="({0} == 0.0 ? 1.0 : 0.0)"),
     Op("select", ("b", "T", "T"), "T", lambda c, a, b: np.where(c != 0, a, b),
-       "select(c, a, b) = c ? a : b",
        d=lambda i, a, o: 0.0 if i == 0 else _sel(a[0], 1.0 if i == 1 else 0.0,
                                                  0.0 if i == 1 else 1.0),
        c="({0} != 0.0 ? {1} : {2})"),
-    Op("gabor", ("f", "f"), "f", lambda u, v: _gabor().gabor(u, v),
-       "Gabor noise gabor(u, v) (BENCHMARK.md §7.1.1): sd about 1/3",
+    Op("gabor", ("f", "f"), "f", lambda u, v: _gabor().gabor(u, v),  # Gabor noise, sd about 1/3
        d=lambda i, a, o: a[0].ap("gabor_du" if i == 0 else "gabor_dv", a[1]),
        c="shd_gabor_eval({0}, {1}, 0.0, 0.0, 0)"),
     # Internal ops: rules build smoothed programs out of these; no language builtin is one.
-    Op("gabor_du", ("f", "f"), "f", lambda u, v: _gabor().gabor_d(u, v, 0), "d gabor / du",
+    Op("gabor_du", ("f", "f"), "f", lambda u, v: _gabor().gabor_d(u, v, 0),
        internal=True, d=lambda i, a, o: 0.0, c="shd_gabor_eval({0}, {1}, 0.0, 0.0, 1)"),
-    Op("gabor_dv", ("f", "f"), "f", lambda u, v: _gabor().gabor_d(u, v, 1), "d gabor / dv",
+    Op("gabor_dv", ("f", "f"), "f", lambda u, v: _gabor().gabor_d(u, v, 1),
        internal=True, d=lambda i, a, o: 0.0, c="shd_gabor_eval({0}, {1}, 0.0, 0.0, 2)"),
-    Op("gabor_filtered", ("f", "f", "f", "f"), "f",
-       lambda mu, mv, vu, vv: _gabor().gabor_filtered(mu, mv, vu, vv),
-       "Gabor noise filtered by N(0, diag(vu, vv)) at (mu, mv)", internal=True,
+    Op("gabor_filtered", ("f", "f", "f", "f"), "f",  # filtered by N(0, diag(vu, vv)) at (mu, mv)
+       lambda mu, mv, vu, vv: _gabor().gabor_filtered(mu, mv, vu, vv), internal=True,
        d=lambda i, a, o: 0.0, c="shd_gabor_eval({0}, {1}, {2}, {3}, 3)"),
-    Op("erfc", ("f",), "f", _erfc, "complementary error function", internal=True,
+    Op("erfc", ("f",), "f", _erfc, internal=True,
        d=lambda i, a, o: -_TWO_OVER_SQRT_PI * (-(a[0] * a[0])).ap("exp"),
        c="erfc({0})"),
-    Op("expm1", ("f",), "f", np.expm1, "e^x - 1, accurate near 0", internal=True,
+    Op("expm1", ("f",), "f", np.expm1, internal=True,
        d=lambda i, a, o: a[0].ap("exp"),
        c="expm1({0})"),
-    Op("log1p", ("f",), "f", np.log1p, "log(1 + x), accurate near 0", "x > -1", internal=True,
+    Op("log1p", ("f",), "f", np.log1p, internal=True,
        d=lambda i, a, o: 1.0 / (1.0 + a[0]),
        c="log1p({0})"),
-    Op("atanh", ("f",), "f", np.arctanh, "inverse hyperbolic tangent", "-1 < x < 1",
+    Op("atanh", ("f",), "f", np.arctanh,
        internal=True, d=lambda i, a, o: 1.0 / ((1.0 - a[0]) * (1.0 + a[0])),
        c="atanh({0})"),
 ]
