@@ -45,10 +45,6 @@ class Setting:
     def __post_init__(self):
         check(self.h, self.h_coarse, self.levels)
 
-    @property
-    def default_coarse(self) -> bool:
-        return self.levels == 1 or self.h_coarse == H_COARSE
-
     def label(self) -> str:
         if self.levels == 1:
             return f"h={self.h:g}, 1 level"

@@ -199,10 +199,9 @@ class Lowerer:
             raise CompileError(self.errors, dag.sources)
         mc_n = {nid: int(c.param("n", "8")) for nid, (c, d) in chosen.items() if c.name == "mc"}
         groups = mc_groups(dag, mc_n)
-        done_groups: set[int] = set()
         for unit in self._units(groups):
             if isinstance(unit, int):
-                self._lower_group(unit, groups, done_groups)
+                self._lower_group(unit, groups)
                 continue
             nid = unit
             node = dag.nodes[nid]
@@ -264,7 +263,7 @@ class Lowerer:
             raise InternalError("mc groups are not convex")
         return out
 
-    def _lower_group(self, g: int, groups: dict[NodeId, int], done: set[int]) -> None:
+    def _lower_group(self, g: int, groups: dict[NodeId, int]) -> None:
         members = [nid for nid in self.dag.nodes if groups.get(nid) == g]
         inside = set(members)
         users = {a for nid, node in self.dag.nodes.items() if nid not in inside for a in node.args}
@@ -287,7 +286,6 @@ class Lowerer:
             var = b._intern(Node("mc_var", (gnode,), "f", (k,)), None)
             self.stats[nid] = Stat(F(b, mean), F(b, var))
         self.rules_used["mc"] = self.rules_used.get("mc", 0) + len(members)
-        done.add(g)
 
     def _apply(self, nid: NodeId, node: Node, choice: RuleChoice, rdef) -> Stat:
         args = [self._as_float(self.stats[a]) for a in node.args]
