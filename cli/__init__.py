@@ -1,7 +1,10 @@
-"""The `shd` command line: check, dag, eval and render .shd programs.
+"""The `shd` command line, one sub-command per job: check, dag, eval, emit-c and rules
+(commands.py), repl (repl/), render and compare (render.py), tune (tune.py); the parser and
+its help are in args.py.
 
 Exit codes: 0 success; 1 an error in the user's program or inputs (syntax, types, missing
-file, a value that does not fit a parameter); 2 a usage error (unknown option, malformed
+file, a value that does not fit a parameter) or in the environment (a full disk, a folder
+that cannot be written); 2 a usage error (unknown option, malformed
 argument); 70 an internal error (a bug in shd); 130 interrupted; 143 terminated (SIGTERM).
 """
 from __future__ import annotations

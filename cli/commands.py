@@ -1,4 +1,4 @@
-"""The check, dag and eval sub-commands."""
+"""The check, dag, eval, emit-c and rules sub-commands."""
 from __future__ import annotations
 
 import json

@@ -17,10 +17,10 @@ MC_SIZES = ("2", "4", "8", "16", "32")
 class RuleDef:
     name: str
     op: str
-    fn: Callable | None  # fn(ctx, node_ctx) -> Stat; None for mc
+    fn: Callable | None  # fn(ctx: NodeCtx) -> Stat (lang/rules/stat.py); None for mc
     doc: str
     params: dict[str, tuple[str, ...]] = field(default_factory=dict)  # allowed, default first
-    guarded: bool = True  # lower() returns the plain op where every input variance is ~0
+    guarded: bool = True  # lower() gives the plain op where every random argument's variance is ~0
 
 
 RULES: dict[tuple[str, str], RuleDef] = {}
@@ -28,7 +28,9 @@ RULES: dict[tuple[str, str], RuleDef] = {}
 
 def rule(name: str, *ops: str, params: dict[str, tuple[str, ...]] | None = None,
          guarded: bool = True):
-    """Register `fn` as rule `name` for each of `ops`. Its docstring is the rule's doc."""
+    """Register `fn(ctx: NodeCtx) -> Stat` as rule `name` for each of `ops`. Its docstring is
+    the rule's doc; `params` maps each parameter to its allowed values, the default first;
+    `guarded` rules give way to the plain op where every random argument's variance is ~0."""
     def register(fn):
         for op in ops:
             if op not in OPS:
