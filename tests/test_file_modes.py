@@ -52,6 +52,17 @@ def test_the_umask_is_read_without_changing_it(mask):
     with umask(mask):
         assert fileio.umask() == mask
         assert fileio.umask() == mask
+        assert os.umask(mask) == mask
+
+
+def test_the_umask_without_proc(monkeypatch):
+    """Where /proc/self/status cannot be read, the umask is set and restored to read it."""
+    def no_proc(*args, **kwargs):
+        raise FileNotFoundError(2, "No such file or directory", "/proc/self/status")
+
+    monkeypatch.setattr(fileio, "open", no_proc, raising=False)
+    with umask(0o027):
+        assert fileio.umask() == 0o027 and os.umask(0o027) == 0o027
 
 
 @pytest.mark.parametrize("mask", UMASKS, ids=oct)
