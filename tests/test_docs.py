@@ -89,9 +89,9 @@ def test_each_section_lists_exactly_the_options_of_its_help(command, helps):
 
 
 def test_every_option_of_shd_itself_is_documented(helps):
-    text = CLI_MD.read_text(encoding="utf-8")
-    missing = [o for o in set(LONG.findall(helps[""])) if f"`{o}" not in text]
-    assert not missing, f"docs/cli.md does not mention {missing}"
+    intro = CLI_MD.read_text(encoding="utf-8").split("\n## ")[0]
+    missing = sorted(set(LONG.findall(helps[""])) - set(LONG.findall(intro)))
+    assert not missing, f"the introduction of docs/cli.md does not mention {missing}"
 
 
 def test_every_exit_code_is_documented():

@@ -268,8 +268,9 @@ def test_the_readme_results_come_from_the_results_files():
     linked = {t.split("#")[0] for t in _links(section) if t.startswith("results/")}
     texts = [(ROOT / t).read_text(encoding="utf-8") for t in linked if t.endswith(".md")]
     assert texts, "the Results section links no results/*.md file"
-    missing = [n for n in re.findall(r"(?<![\w.])\d+\.\d+", _strip_code(section, inline=False))
-               if not any(n in t for t in texts)]
+    number = r"(?<![\w.])\d+\.\d+(?![\d])"
+    held = {n for t in texts for n in re.findall(number, t)}
+    missing = [n for n in re.findall(number, _strip_code(section, inline=False)) if n not in held]
     assert not missing, (f"numbers in the README's Results section that no linked results file "
                          f"holds: {', '.join(missing)}")
 
@@ -303,21 +304,27 @@ def slugs(path: Path) -> set[str]:
     return out
 
 
-@pytest.mark.parametrize("path", MARKDOWN, ids=_rel)
-def test_links_stay_in_the_repository(path):
+def link_problems(text: str, here: Path) -> list[str]:
+    """What is wrong with the links of `text`, a markdown file that lives at `here`."""
     problems = []
-    for target in _links(path.read_text(encoding="utf-8")):
+    for target in _links(text):
         if re.match(r"^[A-Za-z][A-Za-z0-9+.-]*:", target) or target.startswith(("/", "//")):
             problems.append(f"{target}: not a relative link (nothing outside the repository)")
             continue
         file_part, _, fragment = target.partition("#")
-        dest = (path.parent / file_part).resolve() if file_part else path
+        dest = (here.parent / file_part).resolve() if file_part else here
         if not dest.is_relative_to(ROOT):
             problems.append(f"{target}: leaves the repository")
         elif not dest.exists():
             problems.append(f"{target}: no such file in the repository")
         elif fragment and dest.suffix == ".md" and fragment not in slugs(dest):
             problems.append(f"{target}: {_rel(dest)} has no heading '#{fragment}'")
+    return problems
+
+
+@pytest.mark.parametrize("path", MARKDOWN, ids=_rel)
+def test_links_stay_in_the_repository(path):
+    problems = link_problems(path.read_text(encoding="utf-8"), path)
     assert not problems, f"{_rel(path)}:\n  " + "\n  ".join(problems)
 
 
@@ -327,7 +334,13 @@ def test_nothing_refers_to_files_outside_the_repository():
         assert "../shared" not in text, f"{_rel(path)} mentions ../shared, which a clone lacks"
 
 
-def test_the_link_checker_can_fail(tmp_path):
-    assert "a-tour" in slugs(README) or "a-short-tour" in slugs(README)
-    assert _links("see [x](../shared/SMOOTHING.md) and `[not](a-link)`") == \
-        ["../shared/SMOOTHING.md"]
+def test_the_link_checker_can_fail():
+    here = DOCS / "not-a-page.md"  # never written: only its place matters
+    text = ("[a](../README.md#a-tour) [b](../../shared/SMOOTHING.md) [c](https://example.org)\n"
+            "[d](cli.md#no-such-heading) [e](no-such-file.md) `[f](ignored)`\n"
+            "```sh\n[g](inside-a-fence)\n```\n[h]: ../results/suite/README.md\n")
+    assert link_problems(text, here) == [
+        "../../shared/SMOOTHING.md: leaves the repository",
+        "https://example.org: not a relative link (nothing outside the repository)",
+        "cli.md#no-such-heading: docs/cli.md has no heading '#no-such-heading'",
+        "no-such-file.md: no such file in the repository"]
