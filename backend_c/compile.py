@@ -10,8 +10,8 @@ from .emit import emit
 from .load import Program
 
 
-def compile_dag(dag: Dag, varying=None, inject: str | None = None) -> Program:
-    source, layout = emit(dag, varying, inject)
+def compile_dag(dag: Dag, varying=None) -> Program:
+    source, layout = emit(dag, varying)
     return Program(build(source), layout)
 
 

@@ -60,8 +60,8 @@ def literal(x: float) -> str:
 
 
 class _Emitter:
-    def __init__(self, dag: Dag, layout: Layout, inject: str | None, lazy: bool = True):
-        self.dag, self.layout, self.inject, self.lazy = dag, layout, inject, lazy
+    def __init__(self, dag: Dag, layout: Layout, lazy: bool = True):
+        self.dag, self.layout, self.lazy = dag, layout, lazy
         self.index = {nid: i for i, nid in enumerate(dag.nodes)}
         self.var_slot = {key: k for k, key in enumerate(layout.varying)}
         self.uni_slot = {key: k for k, key in enumerate(layout.uniform)}
@@ -218,7 +218,6 @@ class _Emitter:
             "int threads) {",
             "  (void)varying; (void)uniform; (void)point0;",
         ]
-        lines += self._inject()
         lines += ["  " + h for h in hoisted]
         lines += [
             "  #pragma omp parallel for num_threads(threads > 0 ? threads : 1) schedule(static)",
@@ -226,28 +225,8 @@ class _Emitter:
         ]
         lines += ["    " + b for b in body]
         lines += ["  " + o for o in out_lines]
-        lines += ["  }", *self._inject_after(), "  return 0;", "}", ""]
+        lines += ["  }", "  return 0;", "}", ""]
         return "\n".join(_fix_line_directives(lines))
-
-    def _inject(self) -> list[str]:
-        if self.inject == "segv":
-            return ["  { volatile int *p = (volatile int *)0; *p = 1; }"]
-        if self.inject == "hang":
-            return ["  for (;;) { __asm__ volatile(\"\"); }"]
-        if self.inject == "oom":  # takes up to 4 GiB, touched; aborts when refused
-            return ["  for (int k = 0; k < 16; ++k) {",
-                    "    char *p = (char *)__builtin_malloc((__SIZE_TYPE__)1 << 28);",
-                    "    if (!p) __builtin_abort();",
-                    "    __builtin_memset(p, 1, (__SIZE_TYPE__)1 << 28);",
-                    "  }"]
-        return []
-
-    def _inject_after(self) -> list[str]:
-        if self.inject == "garbage":  # NaN, infinity and huge values in every output
-            return [f"  for (int64_t k = 0; k < n * {len(self.dag.outputs)}; ++k)",
-                    "    out[k] = k % 3 == 0 ? __builtin_nan(\"\") : "
-                    "k % 3 == 1 ? __builtin_inf() : 1e300;"]
-        return []
 
     def statement(self, nid: NodeId, node: Node) -> list[str]:
         v = self.name(nid)
@@ -338,12 +317,9 @@ def _c_comment(text: str) -> str:
     return text.replace("*/", "* /")
 
 
-def emit(dag: Dag, varying=None, inject: str | None = None,
-         lazy: bool = True) -> tuple[str, Layout]:
+def emit(dag: Dag, varying=None, lazy: bool = True) -> tuple[str, Layout]:
     """C source for `dag` and its input layout. `varying`: names of per-point inputs
-    (default: all). `inject` ("segv", "hang", "oom" or "garbage") is a test-only hook for
-    failure tests.
-    `lazy`: compute what only one side of a select needs inside that side's branch
-    (False: every node unconditionally, for comparison)."""
+    (default: all). `lazy`: compute what only one side of a select needs inside that side's
+    branch (False: every node unconditionally, for comparison)."""
     layout = Layout.of(dag, [d.name for d in dag.inputs] if varying is None else varying)
-    return _Emitter(dag, layout, inject, lazy).emit(), layout
+    return _Emitter(dag, layout, lazy).emit(), layout

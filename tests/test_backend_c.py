@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 
 from corpus import PROGRAMS, eval_cases
+from faults import emit_faulty
 from gen import INPUTS, expressions
 from shd_backend_c import build as buildmod
 from shd_backend_c.build import BuildError, build, cache_key
@@ -206,10 +207,10 @@ def test_crash_and_hang_are_failed_measurements_and_the_next_one_works():
     varying = np.linspace(0.0, 1.0, 1000)[None, :]
     with MeasurePool(timeout=20) as pool:
         results = {}
-        for inject in (None, "segv", "hang", None):
-            source, layout = emit(dag, inject=inject)
+        for fault in (None, "segv", "hang", None):
+            source, layout = emit_faulty(dag, kind=fault)
             job = Job(str(build(source)), layout, varying, np.zeros(0), repeats=3, want_outputs=True)
-            results.setdefault(inject, []).append(pool.measure(job, timeout=3 if inject else 60))
+            results.setdefault(fault, []).append(pool.measure(job, timeout=3 if fault else 60))
     ok_first, ok_last = results[None]
     assert ok_first.ok and ok_last.ok and ok_last.seconds_per_point > 0
     np.testing.assert_array_equal(ok_last.outputs[0], 2.0 * np.sin(varying[0]))

@@ -10,21 +10,22 @@ import numpy as np
 import pytest
 
 from shd_backend_c.build import build
-from shd_backend_c.emit import emit
 from shd_backend_c.measure import Job, MeasurePool
 from shd_cli import main
 from shd_lang.compile import compile_source
 from shd_lang.diagnostics import InputError
 from shd_tuner.dirlock import LOCK_NAME, locked
 
+from faults import emit_faulty
+
 ROOT = Path(__file__).resolve().parent.parent
 CHECKER = str(ROOT / "examples" / "checkerboard.shd")
 GIB = 2 ** 30
 
 
-def _lib(inject=None):
+def _lib(fault=None):
     dag = compile_source("float main(float x) { return x * 2.0; }", "m.shd")
-    source, layout = emit(dag, inject=inject)
+    source, layout = emit_faulty(dag, kind=fault)
     return str(build(source)), layout
 
 
@@ -76,14 +77,14 @@ def test_the_evaluator_survives_every_kind_of_bad_variant():
         def program(self, genome):
             p = self.problem
             sm = lower(p.dag, p.space.schedule(genome[1:]), p.sigmas, p.lower_config())
-            return emit(sm.dag, list(TUNE_VARYING), inject=kinds[genome[0]])
+            return emit_faulty(sm.dag, list(TUNE_VARYING), kinds[genome[0]])
 
     from shd_tuner.genome import Gene
 
     base = problem.space.uniform(Gene("gaussian"))
     other = problem.space.uniform(Gene("exact"))
     with make_executor(None, 2) as ex:
-        ev = Faulty(problem, ex, timeout=30, repeats=1, memory=GIB)
+        ev = Faulty(problem, ex, timeout=5, repeats=1, memory=GIB)
         start = time.monotonic()
         fits = ev.evaluate([(0, *base), (1, *base), (2, *base), (3, *base), (4, *base),
                             (5, *other)])
@@ -94,10 +95,10 @@ def test_the_evaluator_survives_every_kind_of_bad_variant():
     assert good.ok and good2.ok and again[0].ok
     assert good.error == pytest.approx(alone.error)
     assert not segv.ok and "SIGSEGV" in segv.reason
-    assert not hang.ok and "timed out after 30 s" in hang.reason
+    assert not hang.ok and "timed out after 5 s" in hang.reason
     assert not oom.ok and "limited to 1 GiB" in oom.reason
     assert garbage.ok and garbage.nan > 0 and garbage.error > 5 * good.error
-    assert wall < 200  # the hang cost its timeout, not the batch
+    assert wall < 60  # the hang cost its timeout, not the batch
 
 
 def test_a_directory_in_use_is_refused_and_nothing_is_written(tmp_path, capsys):
