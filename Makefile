@@ -16,11 +16,16 @@ run: $(STAMP)
 	$(BIN)/shd tune examples/checkerboard.shd --scene plane --size 240x160 --minutes 2 \
 	    -o out/tune-checkerboard
 
+# Both cores: pytest-xdist workers share one build cache (tests/conftest.py). WORKERS=0 runs
+# in this process (for --pdb or -x); extra pytest options go in PYTEST_ARGS.
+WORKERS ?= auto
+PYTEST  := $(BIN)/python -m pytest -n $(WORKERS) --dist worksteal $(PYTEST_ARGS)
+
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(PYTEST)
 
 test-all: $(STAMP)
-	$(BIN)/python -m pytest -m ''
+	$(PYTEST) -m ''
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .hypothesis
