@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import os
 import re
 import resource
 import signal
@@ -370,11 +369,6 @@ def _exception_result(res: Result, stage: str, exc: BaseException) -> Result:
 # ---- the stages ------------------------------------------------------------------------------
 def check(inp: Input, mirror: Path, limits: Limits = Limits()) -> Result:
     """Run one input; never raises (except KeyboardInterrupt)."""
-    inject = os.environ.get("SHD_FUZZ_INJECT", "")  # test hook for the pool: crash or sleep
-    if inject in (f"crash:{inp.id}", f"sleep:{inp.id}"):
-        if inject.startswith("crash"):
-            os.abort()
-        time.sleep(3600)  # no CPU time: only the pool's wall-clock limit ends this
     res = Result(inp.id, "failure", "check")
     start, cpu = time.perf_counter(), time.process_time()
     previous = signal.signal(signal.SIGPROF, _on_alarm)

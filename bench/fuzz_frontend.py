@@ -102,7 +102,10 @@ def input_from_json(d: dict) -> Input:
 
 
 # ---- workers -------------------------------------------------------------------------------
-def worker_main(conn, limits: Limits, as_limit_mb: float, dump_path: str) -> None:
+def worker_main(conn, limits: Limits, as_limit_mb: float, dump_path: str,
+                run_one=check) -> None:
+    """A pool worker: `run_one(input, mirror, limits)` on each input it is sent (`check`;
+    the tests pass a function of their own, e.g. one that crashes on a given input)."""
     import faulthandler
 
     limit = int(as_limit_mb * 1024 * 1024)
@@ -130,7 +133,7 @@ def worker_main(conn, limits: Limits, as_limit_mb: float, dump_path: str) -> Non
             dump.truncate()
             faulthandler.dump_traceback_later(wall_limit(limits, inp) - limits.grace / 2,
                                               file=dump)
-            res = check(inp, mirror, limits)
+            res = run_one(inp, mirror, limits)
             faulthandler.cancel_dump_traceback_later()
             conn.send(res)
 
@@ -141,12 +144,13 @@ def wall_limit(limits: Limits, inp: Input | None = None) -> float:
 
 
 class Worker:
-    def __init__(self, ctx, limits: Limits, as_limit_mb: float, index: int, tmp: Path):
+    def __init__(self, ctx, limits: Limits, as_limit_mb: float, index: int, tmp: Path,
+                 run_one=check):
         self.dump_path = str(tmp / f"worker-{index}.dump")
         parent, child = ctx.Pipe()
         self.conn = parent
         self.proc = ctx.Process(target=worker_main, args=(child, limits, as_limit_mb,
-                                                          self.dump_path), daemon=True)
+                                                          self.dump_path, run_one), daemon=True)
         self.proc.start()
         child.close()
         if self.conn.recv() != "ready":
@@ -200,13 +204,14 @@ def stack_signature(stage: str, kind: str, stack: str) -> str:
 
 
 def run_pool(source, jobs: int, limits: Limits, as_limit_mb: float, deadline: float | None,
-             on_result) -> None:
-    """Feed inputs from `source` to `jobs` workers; call on_result(input, result) for each."""
+             on_result, run_one=check) -> None:
+    """Feed inputs from `source` to `jobs` workers; call on_result(input, result) for each.
+    `run_one` is what a worker runs on an input (a module-level function, for spawn)."""
     ctx = mp.get_context("spawn")
     with tempfile.TemporaryDirectory(prefix="shd-fuzz-pool-") as tmp:
         tmpdir = Path(tmp)
         serial = itertools.count()
-        workers = [Worker(ctx, limits, as_limit_mb, next(serial), tmpdir) for _ in range(jobs)]
+        workers = [Worker(ctx, limits, as_limit_mb, next(serial), tmpdir, run_one) for _ in range(jobs)]
         source = iter(source)
         exhausted = False
         try:
@@ -241,7 +246,7 @@ def run_pool(source, jobs: int, limits: Limits, as_limit_mb: float, deadline: fl
                             w.done += 1
                             if w.done >= RECYCLE_AFTER:
                                 w.stop()
-                                workers[i] = Worker(ctx, limits, as_limit_mb, next(serial), tmpdir)
+                                workers[i] = Worker(ctx, limits, as_limit_mb, next(serial), tmpdir, run_one)
                             continue
                     elif time.monotonic() - w.started > wall_limit(limits, w.current):
                         lost = "hang"
@@ -255,7 +260,7 @@ def run_pool(source, jobs: int, limits: Limits, as_limit_mb: float, deadline: fl
                                  signature=stack_signature("worker", kind, stack),
                                  detail=stack[-4000:], seconds=time.monotonic() - w.started)
                     on_result(w.current, res)
-                    workers[i] = Worker(ctx, limits, as_limit_mb, next(serial), tmpdir)
+                    workers[i] = Worker(ctx, limits, as_limit_mb, next(serial), tmpdir, run_one)
         finally:
             for w in workers:
                 w.stop()

@@ -46,3 +46,27 @@ def emit_faulty(dag, varying=None, kind: str | None = None):
     """emit(), then the fault: (source, layout)."""
     source, layout = emit(dag, varying)
     return faulty(source, kind), layout
+
+
+# ---- a fuzz-pool worker that fails on purpose (bench/fuzz_frontend.py's run_pool) -----------
+def crash_on_1(inp, mirror, limits):
+    """The fuzz check, except that input 1 aborts its worker process."""
+    import os
+
+    from fuzz_check import check
+
+    if inp.id == 1:
+        os.abort()
+    return check(inp, mirror, limits)
+
+
+def sleep_on_0(inp, mirror, limits):
+    """The fuzz check, except that input 0 sleeps (no CPU time: only the pool's wall-clock
+    limit ends it)."""
+    import time
+
+    from fuzz_check import check
+
+    if inp.id == 0:
+        time.sleep(3600)
+    return check(inp, mirror, limits)

@@ -4,7 +4,6 @@ each through the CLI's `shd check` (and for a share of the valid ones, DAG print
 lowering, the interpreter and C emission) in this process. Each must end as a valid program
 or a located error. The checker is tested too: a front end broken on purpose must be caught,
 and the worker pool must survive a crash and a hang."""
-import os
 import random
 import sys
 from pathlib import Path
@@ -178,18 +177,19 @@ def test_memory_errors_are_failures(mirror, monkeypatch):
 def test_the_pool_survives_a_crash_and_a_hang(monkeypatch, tmp_path):
     """Worker processes: a crash and a hang outside Python (no CPU time, so only the pool's
     wall-clock limit ends it) are recorded, and fresh workers run the remaining inputs."""
+    from faults import crash_on_1, sleep_on_0
     from fuzz_frontend import run_pool
 
-    monkeypatch.setenv("SHD_FUZZ_INJECT", "crash:1")
     inputs = [program("float main(float x) { return x; }", id=i) for i in range(3)]
     got = {}
     limits = fc.Limits(seconds=0.3, deep=False, wall_factor=2.0, grace=1.0)
-    run_pool(inputs, 1, limits, 4096, None, lambda inp, res: got.setdefault(inp.id, res))
+    run_pool(inputs, 1, limits, 4096, None, lambda inp, res: got.setdefault(inp.id, res),
+             crash_on_1)
     assert [got[i].outcome for i in range(3)] == ["valid", "failure", "valid"]
     assert got[1].failure == "crash" and "crash" in got[1].signature
-    monkeypatch.setenv("SHD_FUZZ_INJECT", "sleep:0")
     got.clear()
-    run_pool(inputs[:2], 1, limits, 4096, None, lambda inp, res: got.setdefault(inp.id, res))
+    run_pool(inputs[:2], 1, limits, 4096, None, lambda inp, res: got.setdefault(inp.id, res),
+             sleep_on_0)
     assert (got[0].failure, got[1].outcome) == ("hang", "valid")
 
 
@@ -198,6 +198,3 @@ def test_inputs_are_reproducible(mutator):
     b = [mutator.make(i, random.Random(f"r:{i}")) for i in range(50)]
     assert a == b and len({x.kind for x in a}) > 8
 
-
-def test_the_injection_hook_is_off_by_default():
-    assert "SHD_FUZZ_INJECT" not in os.environ
