@@ -49,24 +49,16 @@ def emit_faulty(dag, varying=None, kind: str | None = None):
 
 
 # ---- a fuzz-pool worker that fails on purpose (bench/fuzz_frontend.py's run_pool) -----------
-def crash_on_1(inp, mirror, limits):
-    """The fuzz check, except that input 1 aborts its worker process."""
-    import os
-
-    from fuzz_check import check
-
-    if inp.id == 1:
-        os.abort()
-    return check(inp, mirror, limits)
-
-
-def sleep_on_0(inp, mirror, limits):
+def sleep_on_0_crash_on_2(inp, mirror, limits):
     """The fuzz check, except that input 0 sleeps (no CPU time: only the pool's wall-clock
-    limit ends it)."""
+    limit ends it) and input 2 aborts its worker process."""
+    import os
     import time
 
     from fuzz_check import check
 
     if inp.id == 0:
         time.sleep(3600)
+    if inp.id == 2:
+        os.abort()
     return check(inp, mirror, limits)

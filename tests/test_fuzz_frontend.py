@@ -20,8 +20,9 @@ from fuzz_mutate import SMALL, Mutator  # noqa: E402
 from fuzz_programs import programs  # noqa: E402
 
 MUTATIONS = 1600
-CHUNKS = 8
+CHUNKS = 16  # of 100 inputs (every kind of mutation); the default run takes chunk 0, slow all
 DEEP_EVERY = 10  # one input in 10 also goes through the stages after `shd check`
+GENERATED, GENERATED_SLOW = 30, 150  # hypothesis programs: default run, slow run
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +54,8 @@ def program(text: str, id: int = 0) -> fc.Input:
     return fc.Input(id, "test", "test", "test", text.encode())
 
 
-@pytest.mark.parametrize("chunk", range(CHUNKS))
+@pytest.mark.parametrize("chunk", [pytest.param(c, marks=[pytest.mark.slow] if c else [])
+                                   for c in range(CHUNKS)])
 def test_mutated_programs_end_valid_or_located(mirror, mutator, chunk):
     failures, outcomes = [], {"valid": 0, "error": 0, "failure": 0}
     for i in range(chunk, MUTATIONS, CHUNKS):
@@ -64,14 +66,29 @@ def test_mutated_programs_end_valid_or_located(mirror, mutator, chunk):
             failures.append(describe(inp, res))
     assert not failures, "\n\n".join(failures)
     # Both outcomes are reached: a mutator that broke everything (or nothing) tests little.
-    assert outcomes["valid"] > 10 and outcomes["error"] > 100, outcomes
+    count = sum(outcomes.values())
+    assert outcomes["valid"] > count / 20 and outcomes["error"] > count / 2, outcomes
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
-@given(st.sampled_from((0.0, 0.03, 0.1)).flatmap(lambda bad: programs(bad=bad)))
-def test_generated_programs_end_valid_or_located(mirror, text):
+GENERATED_PROGRAMS = st.sampled_from((0.0, 0.03, 0.1)).flatmap(lambda bad: programs(bad=bad))
+
+
+def valid_or_located(mirror, text):
     res = run(program(text), mirror)
     assert res.outcome != "failure", describe(program(text), res)
+
+
+@settings(max_examples=GENERATED, deadline=None, suppress_health_check=list(HealthCheck))
+@given(GENERATED_PROGRAMS)
+def test_generated_programs_end_valid_or_located(mirror, text):
+    valid_or_located(mirror, text)
+
+
+@pytest.mark.slow
+@settings(max_examples=GENERATED_SLOW, deadline=None, suppress_health_check=list(HealthCheck))
+@given(GENERATED_PROGRAMS)
+def test_generated_programs_end_valid_or_located_more(mirror, text):
+    valid_or_located(mirror, text)
 
 
 def test_generated_programs_are_often_valid(mirror):
@@ -177,20 +194,17 @@ def test_memory_errors_are_failures(mirror, monkeypatch):
 def test_the_pool_survives_a_crash_and_a_hang(monkeypatch, tmp_path):
     """Worker processes: a crash and a hang outside Python (no CPU time, so only the pool's
     wall-clock limit ends it) are recorded, and fresh workers run the remaining inputs."""
-    from faults import crash_on_1, sleep_on_0
+    from faults import sleep_on_0_crash_on_2
     from fuzz_frontend import run_pool
 
-    inputs = [program("float main(float x) { return x; }", id=i) for i in range(3)]
+    inputs = [program("float main(float x) { return x; }", id=i) for i in range(4)]
     got = {}
     limits = fc.Limits(seconds=0.3, deep=False, wall_factor=2.0, grace=1.0)
     run_pool(inputs, 1, limits, 4096, None, lambda inp, res: got.setdefault(inp.id, res),
-             crash_on_1)
-    assert [got[i].outcome for i in range(3)] == ["valid", "failure", "valid"]
-    assert got[1].failure == "crash" and "crash" in got[1].signature
-    got.clear()
-    run_pool(inputs[:2], 1, limits, 4096, None, lambda inp, res: got.setdefault(inp.id, res),
-             sleep_on_0)
-    assert (got[0].failure, got[1].outcome) == ("hang", "valid")
+             sleep_on_0_crash_on_2)
+    assert [got[i].outcome for i in range(4)] == ["failure", "valid", "failure", "valid"]
+    assert got[0].failure == "hang" and "hang" in got[0].signature
+    assert got[2].failure == "crash" and "crash" in got[2].signature
 
 
 def test_inputs_are_reproducible(mutator):
