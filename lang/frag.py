@@ -113,8 +113,8 @@ def _unary(name: str):
 
 sin, cos, tan, exp, log, sqrt, abs_, floor, fract = (
     _unary(n) for n in ("sin", "cos", "tan", "exp", "log", "sqrt", "abs", "floor", "fract"))
-erfc, expm1, log1p, atanh, sign, inversesqrt, atan = (
-    _unary(n) for n in ("erfc", "expm1", "log1p", "atanh", "sign", "inversesqrt", "atan"))
+erfc, expm1, log1p, sign, inversesqrt, atan = (
+    _unary(n) for n in ("erfc", "expm1", "log1p", "sign", "inversesqrt", "atan"))
 
 
 def where(c: F, a: F | float, b: F | float) -> F:

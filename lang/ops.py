@@ -213,9 +213,6 @@ _ROWS: list[Op] = [
     Op("log1p", ("f",), "f", np.log1p, internal=True,
        d=lambda i, a, o: 1.0 / (1.0 + a[0]),
        c="log1p({0})"),
-    Op("atanh", ("f",), "f", np.arctanh,
-       internal=True, d=lambda i, a, o: 1.0 / ((1.0 - a[0]) * (1.0 + a[0])),
-       c="atanh({0})"),
 ]
 
 
