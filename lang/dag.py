@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 from .diagnostics import InternalError, SourceMap, Span
 from .ops import OPS
+from .passes.fold import fold
 from .types import Type
 
 NodeId = str
@@ -81,9 +82,19 @@ class DagBuilder:
         self.nodes: dict[NodeId, Node] = {}
         self.spans: dict[NodeId, Span] = {}
         self.default_span: Span | None = None  # for nodes built without a span of their own
+        # (op, args, kind) -> id of the nodes without attributes built so far: hashing the
+        # tuple is much cheaper than node_key's text and digest, and gives the same id (a
+        # key with attributes could hold -0.0 or NaN, which tuples compare as 0.0 or never).
+        self._ids: dict[tuple, NodeId] = {}
 
     def _intern(self, node: Node, span: Span | None) -> NodeId:
-        nid = node_key(node.op, node.args, node.kind, node.attrs)
+        if node.attrs:
+            nid = node_key(node.op, node.args, node.kind, node.attrs)
+        else:
+            key = (node.op, node.args, node.kind)
+            nid = self._ids.get(key)
+            if nid is None:
+                nid = self._ids[key] = node_key(node.op, node.args, node.kind, ())
         if nid not in self.nodes:
             self.nodes[nid] = node
             span = span or self.default_span
@@ -105,8 +116,6 @@ class DagBuilder:
 
     def apply(self, opname: str, args: tuple[NodeId, ...] | list[NodeId],
               span: Span | None = None) -> NodeId:
-        from .passes.fold import fold
-
         args = tuple(args)
         row = OPS[opname]
         if len(args) != row.arity:
