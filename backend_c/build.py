@@ -22,7 +22,7 @@ import tempfile
 from functools import lru_cache
 from pathlib import Path
 
-from shd_lang.fileio import EXECUTABLE_MODE, atomic_path, atomic_write
+from shd_lang.fileio import EXECUTABLE_MODE, atomic_path, atomic_write, cache_root
 
 BUILD_VERSION = 1
 PRELUDE = Path(__file__).with_name("prelude.h")
@@ -62,8 +62,7 @@ def compiler_version(cc: str = CC) -> str:
 
 
 def cache_dir() -> Path:
-    root = os.environ.get("SHD_CACHE_DIR")
-    return Path(root) if root else Path.home() / ".cache" / "shd"
+    return cache_root()
 
 
 def cache_key(source: str, flags=FLAGS, cc: str = CC) -> str:

@@ -16,8 +16,11 @@ cache's shared libraries), not the private 0o600 of `tempfile.mkstemp`.
 Nothing is fsynced: a crash of the machine (not of shd) can lose the newest write, as it
 could before this module existed.
 
+`cache_root()` is where shd keeps what it can recompute (built libraries, ground truths,
+the parser's tables): SHD_CACHE_DIR, default ~/.cache/shd.
+
 It lives in shd_lang, the package every other one (the C backend, render, the tuner, the CLI
-and the bench scripts) builds on, although shd_lang itself writes no file.
+and the bench scripts) builds on; shd_lang itself writes only the parser's tables.
 """
 from __future__ import annotations
 
@@ -33,6 +36,12 @@ FILE_MODE = 0o666  # what open(path, "w") asks for; the umask takes its bits awa
 EXECUTABLE_MODE = 0o777  # what the linker asks for a shared library
 
 _umask_lock = threading.Lock()
+
+
+def cache_root() -> Path:
+    """The cache folder: $SHD_CACHE_DIR, or ~/.cache/shd."""
+    root = os.environ.get("SHD_CACHE_DIR")
+    return Path(root) if root else Path.home() / ".cache" / "shd"
 
 
 def umask() -> int:

@@ -6,6 +6,7 @@ Syntax errors become located `CompileError`s with friendly wording for common mi
 """
 from __future__ import annotations
 
+import os
 from functools import lru_cache
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedTok
 
 from . import syntax as S
 from .diagnostics import CompileError, Note, SourceMap, Span, error
+from .fileio import atomic_write, cache_root
 from .types import INT_MAX
 
 GRAMMAR_PATH = Path(__file__).with_name("grammar.lark")
@@ -160,9 +162,36 @@ class _Build(Transformer_NonRecursive):
 
 @lru_cache(maxsize=1)
 def _parser() -> tuple[Lark, _Build]:
-    inline = Lark(GRAMMAR_PATH.read_text(), parser="lalr", lexer="basic",
-                  propagate_positions=True, maybe_placeholders=True)
-    return inline, _Build()
+    return _lalr(GRAMMAR_PATH.read_text()), _Build()
+
+
+def _lalr(grammar: str) -> Lark:
+    """The LALR parser of `grammar`. Building its tables takes 70-130 ms, more than a whole
+    `shd check`, so they are kept in the cache folder, under a name made of the grammar's
+    and lark's versions, and loaded in a few ms; a cache that cannot be read or written
+    only costs the build."""
+    import hashlib
+    import io
+    import lark
+
+    key = hashlib.blake2b(f"{lark.__version__}\0{grammar}".encode(), digest_size=10).hexdigest()
+    path = cache_root() / "grammar" / f"shd-{key}.lark"
+    if not os.environ.get("SHD_NO_CACHE"):
+        try:
+            with open(path, "rb") as f:
+                return Lark.load(f)
+        except Exception:  # noqa: BLE001 - missing, unreadable or from another lark: rebuild
+            pass
+    parser = Lark(grammar, parser="lalr", lexer="basic", propagate_positions=True,
+                  maybe_placeholders=True)
+    if not os.environ.get("SHD_NO_CACHE"):
+        data = io.BytesIO()
+        parser.save(data)
+        try:
+            atomic_write(path, data.getvalue())
+        except OSError:
+            pass
+    return parser
 
 
 def parse(text: str, file: str = "<input>", sources: SourceMap | None = None) -> S.Module:
@@ -173,23 +202,39 @@ def parse(text: str, file: str = "<input>", sources: SourceMap | None = None) ->
     text = normalize_newlines(text)
     sources = sources or SourceMap()
     sources.add(file, text)
+    try:
+        return (_parse_cached if len(text) <= CACHED_TEXT else _parse)(text, file)
+    except CompileError as exc:
+        raise CompileError(exc.diagnostics, sources) from None
+
+
+# Every compile of a scene parses the same stdlib modules again; a syntax tree is immutable,
+# so one parse per (text, file) serves them all. Only short texts are kept (a fuzz input can
+# be megabytes), and only successful parses (lru_cache keeps no exceptions).
+CACHED_TEXT = 64 * 1024
+
+
+def _parse(text: str, file: str) -> S.Module:
     if "\x00" in text:
         at = text.index("\x00")
         line = text.count("\n", 0, at) + 1
         col = at - (text.rfind("\n", 0, at) + 1) + 1
         span = Span(file, line, col, line, col + 1)
-        raise CompileError([error("file contains a NUL byte: is this a binary file?", span)], sources)
+        raise CompileError([error("file contains a NUL byte: is this a binary file?", span)])
     inline, builder = _parser()
     builder.file = file
     builder.errors = []
     try:
         tree = inline.parse(text)
     except UnexpectedInput as exc:
-        raise CompileError([_friendly(exc, text, file, inline)], sources) from None
+        raise CompileError([_friendly(exc, text, file, inline)]) from None
     module = builder.transform(tree)
     if builder.errors:
-        raise CompileError(builder.errors, sources)
+        raise CompileError(builder.errors)
     return module
+
+
+_parse_cached = lru_cache(maxsize=256)(_parse)
 
 
 def normalize_newlines(text: str) -> str:

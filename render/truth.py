@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from shd_lang.dag import Dag
-from shd_lang.fileio import atomic_path
+from shd_lang.fileio import atomic_path, cache_root
 
 from .frame import STREAM_GT, Frame, render, stream_seed, supersampled_program
 
@@ -23,8 +23,7 @@ def program_key(dag: Dag) -> str:
 
 
 def truth_dir() -> Path:
-    root = os.environ.get("SHD_CACHE_DIR")
-    return (Path(root) if root else Path.home() / ".cache" / "shd") / "truth"
+    return cache_root() / "truth"
 
 
 def ground_truth(dag: Dag, frame: Frame, samples: int = 1000, backend: str = "c",
