@@ -35,7 +35,7 @@ import numpy as np
 from shd_lang.fileio import atomic_write
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "tests" / "rules"))
+sys.path[:0] = [str(ROOT / "tests" / "rules"), str(ROOT / "tests")]  # sweep; its cunits
 
 import hardcases as H  # noqa: E402
 import sweep as S  # noqa: E402

@@ -1,4 +1,5 @@
 """The C backend against the interpreter, the build cache, and failure isolation."""
+import functools
 import os
 import shutil
 import subprocess
@@ -11,6 +12,8 @@ from hypothesis import given, settings
 
 from corpus import PROGRAMS, eval_cases
 from faults import emit_faulty
+from cunits import Library
+from slices import BIG, COVER, corpus_params, plain_params
 from gen import INPUTS, expressions
 from shd_backend_c import build as buildmod
 from shd_backend_c.build import BuildError, build, cache_key
@@ -56,6 +59,33 @@ def corpus_points(path):
     return dag, inputs, len(cases)
 
 
+BY_STEM = {p.stem: p for p in PROGRAMS}
+
+
+@functools.cache
+def corpus_case(stem: str, rule: str | None):
+    """(DAG, inputs, n) of a corpus program, plain (rule None) or lowered under `rule`."""
+    dag, inputs, n = corpus_points(BY_STEM[stem])
+    if rule is not None:
+        dag = lower(dag, Schedule.uniform(rule), {d.name: 0.05 for d in dag.inputs
+                                                  if d.type != BOOL}).dag
+    return dag, inputs, n
+
+
+@functools.cache
+def corpus_library(stems: tuple[str, ...], rule: str | None) -> Library:
+    return Library([corpus_case(s, rule)[0] for s in stems])
+
+
+def corpus_c(stem: str, rule: str | None, batch: tuple[str, ...]) -> np.ndarray:
+    """The program through C: built with the rest of `batch` in one library (one gcc run for
+    the default run's slice), or alone when it is not in the batch."""
+    dag, inputs, n = corpus_case(stem, rule)
+    if stem not in batch:
+        return evaluate_c(dag, inputs, n)
+    return corpus_library(batch, rule).evaluate(batch.index(stem), inputs, n)
+
+
 def test_prelude_compiles_on_its_own(tmp_path):
     r = subprocess.run(["gcc", "-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic",
                         "-fsyntax-only", "-x", "c", str(ROOT / "backend_c" / "prelude.h")],
@@ -63,38 +93,22 @@ def test_prelude_compiles_on_its_own(tmp_path):
     assert r.returncode == 0, r.stderr
 
 
-@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", plain_params(PROGRAMS))
 def test_corpus_plain_c_matches_interpreter(path):
-    dag, inputs, n = corpus_points(path)
-    assert_agree(evaluate_c(dag, inputs, n), evaluate(dag, inputs, n), path.name)
-
-
-SMOOTH_SAMPLE = [p for p in PROGRAMS if p.stem in {
-    "builtins_trig", "builtins_exp_log", "builtins_rounding", "builtins_minmax", "builtins_clamp",
-    "builtins_step_smoothstep", "builtins_mod", "builtins_select", "builtins_geometric",
-    "operators_logic", "early_return", "loops", "example_rings", "builtins_sqrt_pow",
-    "builtins_inverse_trig", "builtins_abs_sign"}]
+    dag, inputs, n = corpus_case(path.stem, None)
+    small = tuple(p.stem for p in PROGRAMS if p.stem not in BIG)
+    assert_agree(corpus_c(path.stem, None, small), evaluate(dag, inputs, n), path.name)
 
 
 def smoothed_agree(path, rule):
-    dag, inputs, n = corpus_points(path)
-    sigmas = {d.name: 0.05 for d in dag.inputs if d.type != BOOL}
-    sm = lower(dag, Schedule.uniform(rule), sigmas)
-    assert_agree(evaluate_c(sm.dag, inputs, n), evaluate(sm.dag, inputs, n), f"{path.name} {rule}",
-                 mc=rule.startswith("mc"))
+    dag, inputs, n = corpus_case(path.stem, rule)
+    assert_agree(corpus_c(path.stem, rule, COVER[rule]), evaluate(dag, inputs, n),
+                 f"{path.name} {rule}", mc=rule.startswith("mc"))
 
 
-@pytest.mark.parametrize("rule", ["gaussian", "exact", "dorn", "mc:8"])
-@pytest.mark.parametrize("path", SMOOTH_SAMPLE, ids=lambda p: p.stem)
+# Every program under every rule; the default run takes slices.COVER (every op under each rule).
+@pytest.mark.parametrize("path, rule", corpus_params(PROGRAMS, every_program=False))
 def test_smoothed_c_matches_interpreter(path, rule):
-    smoothed_agree(path, rule)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("rule", ["gaussian", "gaussian:rho=affine", "exact", "dorn", "box",
-                                  "tent", "truncated", "mc:4", "mc:32"])
-@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.stem)
-def test_every_program_every_rule_c_matches(path, rule):
     smoothed_agree(path, rule)
 
 
@@ -295,15 +309,16 @@ def test_a_compiler_timeout_kills_the_whole_compiler_process_group(tmp_path):
         _run_compiler([str(fake)], 0.5)
     assert time.monotonic() - start < 10
     child = int(pid_file.read_text())
-    for _ in range(50):  # the child is killed; give the kernel a moment to reap it
+    for _ in range(100):  # the child is killed; give the kernel a moment
         try:
-            os.kill(child, 0)
-        except ProcessLookupError:
-            break
-        time.sleep(0.1)
+            with open(f"/proc/{child}/stat") as fh:
+                if fh.read().split()[2] == "Z":  # a zombie awaiting its (init) parent is dead
+                    break
+        except FileNotFoundError:
+            break  # reaped
+        time.sleep(0.05)
     else:
-        with open(f"/proc/{child}/stat") as fh:  # a zombie awaiting its (init) parent is dead
-            assert fh.read().split()[2] == "Z"
+        pytest.fail(f"the compiler's child {child} outlived the timeout")
 
 
 LAZY_SRC = """

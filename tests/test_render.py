@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from shd_cli import main
+from slices import scene_params
 from shd_lang.scene import GEOMETRIES, PARALLAX, Scene, compile_scene
 from shd_render.errors import rmse
 from shd_render.frame import (STREAM_SS, Frame, render, smoothed_program, stream_seed,
@@ -32,9 +33,7 @@ def full_view_points(step=10):
     return ii.ravel() + 0.5, jj.ravel() + 0.5
 
 
-@pytest.mark.parametrize("parallax", PARALLAX)
-@pytest.mark.parametrize("geometry", GEOMETRIES)
-@pytest.mark.parametrize("shader", SHADERS)
+@pytest.mark.parametrize("shader,geometry,parallax", scene_params("shader,geometry,parallax", 2))
 def test_every_combination_renders_finite_through_c(shader, geometry, parallax):
     from shd_backend_c.compile import evaluate_c
 
@@ -55,8 +54,15 @@ def test_interpreter_and_c_renders_agree(shader):
     np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)
 
 
-def test_smoothed_interpreter_and_c_agree():
-    dag = smoothed_program(program("checkerboard", "plane", "ripples"), Schedule.uniform("gaussian"))
+# SMOOTHED_IN_C: also what brings the Gabor ops (filtered, and the derivatives of the delta
+# method) to C in the default run (test_slices.py).
+SMOOTHED_IN_C = [("checkerboard", "ripples", "gaussian"), ("bricks", "none", "gaussian"),
+                 ("bricks", "none", "exact")]
+
+
+@pytest.mark.parametrize("shader, parallax, rule", SMOOTHED_IN_C)
+def test_smoothed_interpreter_and_c_agree(shader, parallax, rule):
+    dag = smoothed_program(program(shader, "plane", parallax), Schedule.uniform(rule))
     np.testing.assert_allclose(render(dag, SMALL, "interp").image, render(dag, SMALL, "c").image,
                                rtol=1e-9, atol=1e-9)
 

@@ -17,8 +17,10 @@ import pytest
 from shd_lang.compile import compile_source
 from shd_lang.interp import evaluate
 from shd_lang.scene import GEOMETRIES, PARALLAX, Scene, compile_scene
+from slices import scene_params
 
 ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.xdist_group("scenes")  # one worker: its compiled programs are cached
 EXAMPLES = ROOT / "examples"
 SHADERS = ("bricks", "checkerboard", "circles", "color_circles", "fire", "quadratic_sine",
            "zigzag")
@@ -821,9 +823,7 @@ def totality_points():
             np.repeat([p for p in PATHS for _ in TIMES], x.size))
 
 
-@pytest.mark.parametrize("geom", GEOMETRIES)
-@pytest.mark.parametrize("par", PARALLAX)
-@pytest.mark.parametrize("shader", SHADERS)
+@pytest.mark.parametrize("shader,par,geom", scene_params("shader,par,geom", 0))
 def test_program_total(shader, par, geom):
     x, y, t, p = totality_points()
     out = scene_eval(shader, geom, par, x, y, t, p)
@@ -858,9 +858,7 @@ def test_program_total_dense(shader, par, geom):
     assert np.isfinite(out).all()
 
 
-@pytest.mark.parametrize("geom", GEOMETRIES)
-@pytest.mark.parametrize("par", PARALLAX)
-@pytest.mark.parametrize("shader", SHADERS)
+@pytest.mark.parametrize("shader,par,geom", scene_params("shader,par,geom", 1))
 def test_program_smoothed_finite(shader, par, geom):
     """g under the all-gaussian schedule (sigma = 1/2 px on x, y) is finite at pixel centres,
     silhouettes and the plane's top rows included (§13)."""
@@ -874,7 +872,9 @@ def test_program_smoothed_finite(shader, par, geom):
     sample = {"x": x, "y": y, "t": np.zeros(n), "path": np.ones(n)}
     sm = lower(dag, Schedule.uniform("gaussian"), {"x": 0.5, "y": 0.5},
                LowerConfig(sample_points=sample))
-    for path in PATHS:
-        for t in (0.0, 1.0):
-            out = evaluate(sm.dag, {"x": x, "y": y, "t": np.full(n, t), "path": np.full(n, path)})
-            assert np.isfinite(out).all(), (path, t)
+    runs = [(path, t) for path in PATHS for t in (0.0, 1.0)]  # one evaluation for them all
+    out = evaluate(sm.dag, {"x": np.tile(x, len(runs)), "y": np.tile(y, len(runs)),
+                            "t": np.repeat([t for _, t in runs], n),
+                            "path": np.repeat([p for p, _ in runs], n)})
+    bad = ~np.isfinite(out).all(axis=0).reshape(len(runs), n).all(axis=1)
+    assert not bad.any(), [runs[i] for i in np.flatnonzero(bad)]

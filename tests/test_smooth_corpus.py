@@ -1,18 +1,16 @@
 """Every corpus program lowers and evaluates under every rule: no crash, no negative
-variance, and sigma -> 0 gives back the plain program's values."""
+variance, and sigma -> 0 gives back the plain program's values. The default run takes every
+program once and, under each rule, programs that hold every op with that rule (slices.py)."""
 import numpy as np
 import pytest
 
 from corpus import PROGRAMS, eval_cases
+from slices import corpus_params
 from shd_lang.compile import compile_file
 from shd_lang.interp import evaluate
 from shd_lang.rules.lower import lower
 from shd_lang.rules.schedule import Schedule
 from shd_lang.types import BOOL
-
-FAST_RULES = ["gaussian", "exact", "mc:4"]
-ALL_RULES = ["gaussian", "gaussian:rho=affine", "exact", "dorn", "box", "tent", "truncated",
-             "mc:4", "mc:32"]
 
 
 def check(path, rule):
@@ -32,14 +30,6 @@ def check(path, rule):
                                            err_msg=f"{path.name}:{case.line} {rule}")
 
 
-@pytest.mark.parametrize("rule", FAST_RULES)
-@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path, rule", corpus_params(PROGRAMS, every_program=True))
 def test_corpus_smooths(path, rule):
-    check(path, rule)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("rule", [r for r in ALL_RULES if r not in FAST_RULES])
-@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.stem)
-def test_corpus_smooths_every_rule(path, rule):
     check(path, rule)

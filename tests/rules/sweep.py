@@ -8,7 +8,6 @@ Used by bench/stability.py (the full sweep) and test_rules_stability.py (subsets
 """
 from __future__ import annotations
 
-import ctypes
 import hashlib
 import math
 import pickle
@@ -118,43 +117,16 @@ def sample_points(cases: list[dict], k: int = 16) -> dict[str, np.ndarray]:
 
 
 # ---- C: many programs per translation unit ------------------------------------------------------
-def c_units(dags: list[Dag]) -> tuple[str, list]:
-    """One C source with `shd_eval_<k>` for each DAG, and each one's layout."""
-    from shd_backend_c.emit import ENTRY, emit
-
-    parts, layouts = [], []
-    for k, dag in enumerate(dags):
-        src, layout = emit(dag)
-        keep = [ln for ln in src.splitlines()
-                if not ln.startswith(("SHD_EXPORT int shd_abi_version", "SHD_EXPORT int shd_n_"))]
-        parts.append("\n".join(keep).replace(f"SHD_EXPORT int {ENTRY}(", f"SHD_EXPORT int {ENTRY}_{k}("))
-        layouts.append(layout)
-    return "\n".join(parts), layouts
-
-
-_DP = ctypes.POINTER(ctypes.c_double)
-
-
 def run_c(dags: list[Dag], inputs: list[dict]) -> list[np.ndarray]:
-    """Build one library for all `dags` and evaluate each on its inputs."""
-    from shd_backend_c.build import build
-    from shd_backend_c.emit import ENTRY
+    """Build one library for all `dags` and evaluate each on its inputs (by input name)."""
+    from cunits import Library
 
-    source, layouts = c_units(dags)
-    lib = ctypes.CDLL(str(build(source)))
+    lib = Library(dags)
     outs = []
-    for k, (dag, layout, inp) in enumerate(zip(dags, layouts, inputs)):
-        fn = getattr(lib, f"{ENTRY}_{k}")
-        fn.argtypes = [ctypes.c_int64, _DP, _DP, _DP, ctypes.c_int64, ctypes.c_int]
-        fn.restype = ctypes.c_int
+    for k, inp in enumerate(inputs):
         n = len(next(iter(inp.values())))
-        var = np.ascontiguousarray(np.stack([np.broadcast_to(inp[name], (n,)) for name, _ in layout.varying]))
-        out = np.empty((len(dag.outputs), n))
-        dummy = np.zeros(1)
-        rc = fn(n, var.ctypes.data_as(_DP), dummy.ctypes.data_as(_DP), out.ctypes.data_as(_DP), 0, 1)
-        if rc != 0:
-            raise RuntimeError(f"{ENTRY}_{k} returned {rc}")
-        outs.append(out)
+        lanes = lib.layouts[k].varying
+        outs.append(lib.run(k, np.stack([np.broadcast_to(inp[name], (n,)) for name, _ in lanes])))
     return outs
 
 

@@ -173,8 +173,10 @@ C_SIGS = ["-X", "exp(X)", "fract(X)", "floor(X)", "(u / X)", "(X / Y)", "(X * Y)
           "X < 0.0 ? 0.0 : sqrt(X)", "normalize(vec2(X, Y)).x"]
 
 
-def c_check(sigs: list[H.Sig], per_1d=PER_SIG_1D, per_2d=PER_SIG_2D) -> list[str]:
-    results = [S.run_sig(s, _CACHE, cases=hardest(s, per_1d, per_2d), with_const=False) for s in sigs]
+def c_check(sigs: list[H.Sig], per_1d=PER_SIG_1D, per_2d=PER_SIG_2D, rules=None) -> list[str]:
+    """Problems of `sigs` in C; `rules`: sig -> its rules to run (default: all of them)."""
+    results = [S.run_sig(s, _CACHE, rules=rules and rules[s.expr],
+                         cases=hardest(s, per_1d, per_2d), with_const=False) for s in sigs]
     bad = []
     for batch in S.c_batches(results):
         for r, o in zip(batch, S.run_c_batch(batch)):
@@ -182,12 +184,32 @@ def c_check(sigs: list[H.Sig], per_1d=PER_SIG_1D, per_2d=PER_SIG_2D) -> list[str
     return bad
 
 
+C_STRIDE = 3  # the default run takes every third rule of each of C_SIGS, in turn
+
+
+def c_slice(sigs: list[H.Sig]) -> dict[str, list[str]]:
+    """Rule j of sig i when (i + j) % C_STRIDE == 0 (a third of the pairs), and a rule that
+    this leaves out everywhere on the first sig that has it."""
+    out = {s.expr: [r for j, r in enumerate(S.rules_of(s)) if (i + j) % C_STRIDE == 0]
+           for i, s in enumerate(sigs)}
+    for s in sigs:
+        for r in S.rules_of(s):
+            if not any(r in rs for rs in out.values()):
+                out[s.expr].append(r)
+    return out
+
+
 @pytest.mark.gcc
 @gcc
 def test_c_no_nan_or_inf_and_agrees_with_the_interpreter():
+    """A slice of C_SIGS x their rules in which every rule occurs; the whole product and
+    every signature are test_c_every_signature (slow)."""
     sigs = [s for s in SIGS if s.expr in C_SIGS]
     assert len(sigs) == len(C_SIGS)
-    bad = c_check(sigs)
+    rules = c_slice(sigs)
+    every = {r for s in sigs for r in S.rules_of(s)}
+    assert set().union(*rules.values()) == every, every - set().union(*rules.values())
+    bad = c_check(sigs, rules=rules)
     # normalize of a zero vector under exact: the documented exception (its variance stays
     # inf: the delta method at a pole, results/stability/README.md)
     bad = [b for b in bad if not ("normalize" in b and "[exact]" in b)]
