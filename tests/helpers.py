@@ -7,3 +7,29 @@ def run(src: str, **inputs):
     """Compile `src` and evaluate it at one point; returns the output lanes as a list."""
     dag = compile_source(src, "test.shd")
     return evaluate(dag, {k: v for k, v in inputs.items()})[:, 0].tolist()
+
+
+# ---- tiny tunes --------------------------------------------------------------------------
+import shutil  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+CHECKER = str(ROOT / "examples" / "checkerboard.shd")
+
+
+def tiny(population: int = 4, generations: int = 2, repeats: int = 2, workers: int = 1) -> list[str]:
+    """`shd tune` options for a tune of a 40x24 frame that takes seconds, not minutes. One
+    worker: the test run already keeps both cores busy (the shared tune uses two)."""
+    return ["--size", "40x24", "--points", "200", "--truth-samples", "48",
+            "--population", str(population), "--generations", str(generations),
+            "--repeats", str(repeats), "--workers", str(workers), "--quiet"]
+
+
+TINY = tiny(workers=2)  # the options of the shared tune (conftest.py's tiny_tune_master)
+
+
+def copy_tune(master: Path, dest: Path) -> Path:
+    """A copy of a finished tune directory, to resume or add to (a tune is resumable from
+    anywhere: it records no path of its own)."""
+    shutil.copytree(master, dest)
+    return dest

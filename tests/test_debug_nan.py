@@ -194,8 +194,8 @@ def test_tune_debug_nan_records_the_origin_and_a_mask(tmp_path, capsys):
     f = _write(tmp_path, "nanscene.shd", NAN_SCENE)
     out = tmp_path / "t"
     rc = main(["tune", f, "--scene", "plane", "--size", "40x24", "--points", "200",
-               "--truth-samples", "48", "--population", "8", "--generations", "1",
-               "--repeats", "1", "--workers", "2", "--no-dorn", "--quiet", "--debug-nan",
+               "--truth-samples", "48", "--population", "4", "--generations", "1",
+               "--repeats", "1", "--workers", "1", "--no-dorn", "--quiet", "--debug-nan",
                "-o", str(out)])
     assert rc == 0
     text = capsys.readouterr().out

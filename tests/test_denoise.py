@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import CHECKER, TINY
 from shd_cli import main
 
 cv2 = pytest.importorskip("cv2")
@@ -142,15 +143,9 @@ def test_a_clear_message_without_the_extra(tmp_path, capsys, monkeypatch):
     assert not (tmp_path / "t").exists()
 
 
-TINY = ["--size", "40x24", "--points", "200", "--truth-samples", "48", "--population", "8",
-        "--generations", "2", "--repeats", "2", "--workers", "2", "--quiet"]
-
-
 @pytest.mark.gcc
-def test_tune_offers_denoised_copies_of_monte_carlo_variants(tmp_path, capsys):
-    checker = str(ROOT / "examples" / "checkerboard.shd")
-    first = tmp_path / "t"
-    assert main(["tune", checker, "--scene", "plane", *TINY, "-o", str(first)]) == 0
+def test_tune_offers_denoised_copies_of_monte_carlo_variants(tiny_tune, capsys):
+    checker, first = CHECKER, tiny_tune
     plain = json.loads((first / "frontier.json").read_text())
     mc_rows = [r for r in plain["ours"] if r["genes"].get("mc")]
     assert mc_rows, "the tiny tune's frontier has no Monte-Carlo variant to denoise"

@@ -214,8 +214,8 @@ def test_every_file_of_a_tune(tmp_path, capsys):
     out = tmp_path / "tune"
     with umask(0o027):
         code, err = shd(capsys, "tune", CHECKER, "--scene", "plane", "--size", "40x24",
-                        "--points", "200", "--truth-samples", "48", "--population", "8",
-                        "--generations", "1", "--repeats", "1", "--workers", "2", "--no-dorn",
+                        "--points", "200", "--truth-samples", "48", "--population", "4",
+                        "--generations", "1", "--repeats", "1", "--workers", "1", "--no-dorn",
                         "--quiet", "-o", out)
     assert code == 0, err
     files = [p for p in out.rglob("*") if p.is_file() and p.name != LOCK_NAME]

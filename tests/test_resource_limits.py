@@ -17,6 +17,7 @@ from shd_lang.diagnostics import InputError
 from shd_tuner.dirlock import LOCK_NAME, locked
 
 from faults import emit_faulty
+from helpers import tiny
 
 ROOT = Path(__file__).resolve().parent.parent
 CHECKER = str(ROOT / "examples" / "checkerboard.shd")
@@ -37,13 +38,13 @@ def _job(lib, layout, n=10):
 @pytest.mark.gcc
 def test_a_variant_that_runs_out_of_memory_fails_alone(capfd):
     good, layout = _lib()
-    oom, _ = _lib("oom")  # takes 4 GiB; the limit is 1 GiB
-    with MeasurePool(timeout=60, memory_limit=GIB) as pool:
+    oom, _ = _lib("oom")  # takes 4 GiB; the limit is 0.5 GiB (the least shd tune allows)
+    with MeasurePool(timeout=60, memory_limit=GIB // 2) as pool:
         m = pool.measure(_job(oom, layout))
-        assert not m.ok and "killed by SIGABRT" in m.reason and "limited to 1 GiB" in m.reason
-        # inputs too big for the limit: refused by the worker, not the machine
-        big = pool.measure(_job(good, layout, 1 << 27))
-        assert not big.ok and big.reason.startswith("out of memory") and "1 GiB" in big.reason
+        assert not m.ok and "killed by SIGABRT" in m.reason and "limited to 0.5 GiB" in m.reason
+        # inputs too big for the limit (0.5 GiB of them): refused by the worker, not the machine
+        big = pool.measure(_job(good, layout, 1 << 26))
+        assert not big.ok and big.reason.startswith("out of memory") and "0.5 GiB" in big.reason
         ok = pool.measure(_job(good, layout))
         assert ok.ok and np.array_equal(ok.outputs, np.full((1, 10), 2.0))
     assert "Traceback" not in capfd.readouterr().err
@@ -128,8 +129,7 @@ def test_the_lock_is_released_however_the_holder_ends(tmp_path):
         pass
 
 
-TINY = ["--size", "40x24", "--points", "200", "--truth-samples", "48", "--population", "8",
-        "--generations", "2", "--repeats", "2", "--workers", "1", "--quiet", "--no-dorn"]
+TINY = [*tiny(generations=1, repeats=1), "--no-dorn"]
 
 
 @pytest.mark.gcc

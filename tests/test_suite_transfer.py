@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from helpers import CHECKER, copy_tune, tiny
 from shd_cli import main as shd_main
 from shd_lang.scene import Scene, compile_scene
 from shd_render.frame import sigmas_of
@@ -16,10 +17,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "bench"))
 import suite_transfer as st  # noqa: E402
 
-CHECKER = str(ROOT / "examples" / "checkerboard.shd")
-TINY = ["--size", "40x24", "--points", "200", "--truth-samples", "48", "--population", "8",
-        "--generations", "2", "--repeats", "2", "--workers", "2", "--quiet"]
 GEOMS = ("plane", "sphere")
+pytestmark = pytest.mark.xdist_group("suite_transfer")  # one worker: the two tunes of `suite`
 
 
 def program(geometry: str):
@@ -91,12 +90,14 @@ def test_missing_or_empty_out_is_a_clear_error(tmp_path, capsys):
 
 
 @pytest.fixture(scope="module")
-def suite(tmp_path_factory):
+def suite(tiny_tune_master, tmp_path_factory):
+    """A suite directory of two tiny tunes: the shared one on the plane, and one on the sphere
+    (whose variants take the longest to compile: one generation of 4)."""
     out = tmp_path_factory.mktemp("suite")
-    for geom in GEOMS:
-        rc = shd_main(["tune", CHECKER, "--scene", geom, *TINY,
-                       "-o", str(out / f"checkerboard-{geom}-none")])
-        assert rc == 0
+    copy_tune(tiny_tune_master, out / "checkerboard-plane-none")
+    rc = shd_main(["tune", CHECKER, "--scene", "sphere", *tiny(generations=1),
+                   "-o", str(out / "checkerboard-sphere-none")])
+    assert rc == 0
     return out
 
 

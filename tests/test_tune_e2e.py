@@ -1,24 +1,19 @@
 """`shd tune` end to end on a tiny frame: every report file, resuming, refusing to overwrite,
 and the command line's errors."""
 import json
-from pathlib import Path
 
 import pytest
 
+from helpers import CHECKER, TINY, copy_tune, tiny
 from shd_cli import main
 
-ROOT = Path(__file__).resolve().parent.parent
-CHECKER = str(ROOT / "examples" / "checkerboard.shd")
-TINY = ["--size", "40x24", "--points", "200", "--truth-samples", "48", "--population", "8",
-        "--generations", "2", "--repeats", "2", "--workers", "2", "--quiet"]
+SMALL = tiny(generations=1, repeats=1)  # for the tests that tune from scratch
+pytestmark = pytest.mark.xdist_group("tune_e2e")  # one worker: the module fixture `tuned`
 
 
 @pytest.fixture(scope="module")
-def tuned(tmp_path_factory):
-    out = tmp_path_factory.mktemp("tune") / "checker"
-    rc = main(["tune", CHECKER, "--scene", "plane", *TINY, "-o", str(out)])
-    assert rc == 0
-    return out
+def tuned(tiny_tune_master, tmp_path_factory):
+    return copy_tune(tiny_tune_master, tmp_path_factory.mktemp("tune") / "checker")
 
 
 @pytest.mark.gcc
@@ -39,7 +34,7 @@ def test_tune_writes_every_report_file(tuned):
     for row in data["supersampling"]:
         assert (tuned / row["image"]).is_file()
     # the Dorn search used only exact and dorn, and it ran first (ours starts from its
-    # frontier; with this population the 8 uniform individuals leave no room for that)
+    # frontier; with this population the 4 uniform individuals leave no room for that)
     recs = [json.loads(x) for x in (tuned / "archive.jsonl").read_text().splitlines()]
     for r in recs:
         if r["search"] == "dorn":
@@ -49,7 +44,7 @@ def test_tune_writes_every_report_file(tuned):
     html = (tuned / "report.html").read_text()
     assert "Failures" in html and "ours #" in html
     stats = data["search"]["ours"]
-    assert stats["evaluated"] >= 8 and stats["per_minute"] > 0
+    assert stats["evaluated"] >= 4 and stats["per_minute"] > 0
 
 
 @pytest.mark.gcc
@@ -63,11 +58,17 @@ def test_tune_resumes_without_redoing_work(tuned, capsys):
     assert all((tuned / r["image"]).is_file() for r in data["ours"] + data["supersampling"])
     state = json.loads((tuned / "tune.json").read_text())
     assert len(state["sessions"]) == 2 and state["sessions"][1]["new"]["ours"] == 0
-    # a third generation extends the same search
-    more = [a if a != "2" else "3" for a in TINY]
-    rc = main(["tune", CHECKER, "--scene", "plane", *more, "-o", str(tuned)])
+
+
+@pytest.mark.gcc
+@pytest.mark.slow
+def test_more_generations_extend_the_search(tiny_tune):
+    """A third generation extends the same search (the default run's tunes stop at two: each
+    new variant costs a compile)."""
+    before = (tiny_tune / "archive.jsonl").read_text().splitlines()
+    rc = main(["tune", CHECKER, "--scene", "plane", *tiny(generations=3), "-o", str(tiny_tune)])
     assert rc == 0
-    after = (tuned / "archive.jsonl").read_text().splitlines()
+    after = (tiny_tune / "archive.jsonl").read_text().splitlines()
     assert after[:len(before)] == before and len(after) > len(before)
 
 
@@ -76,7 +77,10 @@ def test_tune_refuses_a_directory_of_another_tune(tuned, capsys):
     rc = main(["tune", CHECKER, "--scene", "plane", "--parallax", "ripples", *TINY,
                "-o", str(tuned)])
     assert rc == 1
-    assert "different" in capsys.readouterr().err
+    assert "holds a tune of another program" in capsys.readouterr().err
+    rc = main(["tune", CHECKER, "--scene", "plane", *tiny(population=6), "-o", str(tuned)])
+    assert rc == 1
+    assert "holds a tune with different population;" in capsys.readouterr().err
 
 
 def test_tune_never_touches_a_foreign_directory(tmp_path, capsys):
@@ -114,12 +118,11 @@ def test_tune_through_a_real_dask_cluster(tmp_path):
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         out = tmp_path / "dask"
-        args = [a if a != "2" else "1" for a in TINY]  # one generation
-        rc = main(["tune", CHECKER, "--scene", "plane", *args, "--no-dorn",
+        rc = main(["tune", CHECKER, "--scene", "plane", *SMALL, "--no-dorn",
                    "--executor", cluster.scheduler_address, "-o", str(out)])
         assert rc == 0
     data = json.loads((out / "frontier.json").read_text())
-    assert data["search"]["ours"]["evaluated"] == 8 and data["search"]["ours"]["failures"] == 0
+    assert data["search"]["ours"]["evaluated"] == 4 and data["search"]["ours"]["failures"] == 0
     assert data["ours"] and data["dorn"] == []
 
 
@@ -135,8 +138,9 @@ def test_a_terminated_tune_leaves_no_processes_and_resumes(tmp_path, how):
     import time
 
     out = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "shd_cli", "tune", CHECKER, "--scene", "plane", *TINY,
-           "--no-dorn", "-o", str(out)]
+    args = [*tiny(repeats=1), "--no-dorn"]  # killed in generation 2
+    cmd = [sys.executable, "-m", "shd_cli", "tune", CHECKER, "--scene", "plane", *args,
+           "-o", str(out)]
     proc = subprocess.Popen(cmd, start_new_session=True, stderr=subprocess.PIPE, text=True)
     archive = out / "archive.jsonl"
     deadline = time.monotonic() + 120
@@ -163,8 +167,11 @@ def test_a_terminated_tune_leaves_no_processes_and_resumes(tmp_path, how):
         pytest.fail("processes of the terminated tune are still running")
     kept = archive.read_text().splitlines()
     assert len(kept) >= 2
-    assert main(["tune", CHECKER, "--scene", "plane", *TINY, "--no-dorn", "-o", str(out)]) == 0
+    # resumed to the end of generation 1 (its variants replay: no new compile) and re-measured
+    done = [*tiny(generations=1, repeats=1), "--no-dorn"]
+    assert main(["tune", CHECKER, "--scene", "plane", *done, "-o", str(out)]) == 0
     assert archive.read_text().splitlines()[:len(kept)] == kept
+    assert json.loads((out / "frontier.json").read_text())["ours"]
 
 
 def test_a_compiler_bug_in_one_variant_is_a_recorded_failure():

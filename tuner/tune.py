@@ -106,10 +106,10 @@ def _check_dir(out: Path, identity: dict) -> dict:
             raise InputError(f"'{out}' was written by another version of shd tune; use a new -o")
         diff = sorted(k for k in set(old) | set(identity) if old.get(k) != identity.get(k))
         if diff:
-            what = "the program (shader, scene or stdlib changed)" if "program" in diff \
-                else ", ".join(diff)
-            raise InputError(f"'{out}' holds a tune with different {what}; resume it with the "
-                             "same settings or use a new -o DIRECTORY")
+            what = "of another program (the shader, scene or stdlib changed)" \
+                if "program" in diff else "with different " + ", ".join(diff)
+            raise InputError(f"'{out}' holds a tune {what}; resume it with the same settings "
+                             "or use a new -o DIRECTORY")
         return state
     if out.exists() and (not out.is_dir() or any(p.name != LOCK_NAME for p in out.iterdir())):
         raise InputError(f"'{out}' exists and is not a shd tune directory; not touching it "
