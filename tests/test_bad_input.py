@@ -94,16 +94,17 @@ def test_deeply_nested_expressions(tmp_path, capsys, kind):
     assert code == 0 and float(out) == want
 
 
-def test_ten_thousand_line_program(tmp_path, capsys):
+@pytest.mark.parametrize("count", [2_500, pytest.param(10_000, marks=pytest.mark.slow)])
+def test_ten_thousand_line_program(tmp_path, capsys, count):
     lines = ["float main(float x) {", "  float a = x;"]
-    lines += [f"  a = a * 1.0001 + sin(a) * {i % 7}.0; // line {i}" for i in range(10_000)]
+    lines += [f"  a = a * 1.0001 + sin(a) * {i % 7}.0; // line {i}" for i in range(count)]
     lines += ["  return a;", "}"]
     f = tmp_path / "big.shd"
     f.write_text("\n".join(lines))
     start = time.perf_counter()
     code, out, _ = shd(capsys, "check", str(f))
     assert code == 0 and "ok" in out, out
-    print(f"10,000-line program: check took {time.perf_counter() - start:.2f} s")
+    print(f"{count:,}-line program: check took {time.perf_counter() - start:.2f} s")
 
 
 def test_internal_errors_are_reported_as_bugs(monkeypatch, capsys, tmp_path):
