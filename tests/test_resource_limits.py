@@ -85,9 +85,10 @@ def test_the_evaluator_survives_every_kind_of_bad_variant():
     base = problem.space.uniform(Gene("gaussian"))
     other = problem.space.uniform(Gene("exact"))
     with make_executor(None, 2) as ex:
-        ev = Faulty(problem, ex, timeout=5, repeats=1, memory=GIB)
+        ev = Faulty(problem, ex, timeout=3, repeats=1, memory=GIB)
         start = time.monotonic()
-        fits = ev.evaluate([(0, *base), (1, *base), (2, *base), (3, *base), (4, *base),
+        # the faults go into the all-exact program, which compiles in a fifth of the time
+        fits = ev.evaluate([(0, *base), (1, *other), (2, *other), (3, *other), (4, *other),
                             (5, *other)])
         wall = time.monotonic() - start
         again = ev.evaluate([(5, *other)])  # the executor still works (and remembers)
@@ -96,7 +97,7 @@ def test_the_evaluator_survives_every_kind_of_bad_variant():
     assert good.ok and good2.ok and again[0].ok
     assert good.error == pytest.approx(alone.error)
     assert not segv.ok and "SIGSEGV" in segv.reason
-    assert not hang.ok and "timed out after 5 s" in hang.reason
+    assert not hang.ok and "timed out after 3 s" in hang.reason
     assert not oom.ok and "limited to 1 GiB" in oom.reason
     assert garbage.ok and garbage.nan > 0 and garbage.error > 5 * good.error
     assert wall < 60  # the hang cost its timeout, not the batch
