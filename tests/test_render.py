@@ -41,9 +41,12 @@ def test_every_combination_renders_finite_through_c(shader, geometry, parallax):
     x, y = full_view_points()
     for path in (1, 2):
         out = evaluate_c(dag, {"x": x, "y": y, "t": 0.4, "path": float(path)})
-        assert np.isfinite(out).all(), f"{shader}_{parallax}@{geometry} path {path}"
-        clamped = np.clip(out, 0.0, 1.0)
-        assert clamped.min() >= 0.0 and clamped.max() <= 1.0
+        where = f"{shader}_{parallax}@{geometry} path {path}"
+        assert np.isfinite(out).all(), where
+        # light is never negative, Lambert and the specular lobe are each at most 1, and the
+        # view holds the lit surface (every frame of every shader peaks above 0.5)
+        assert out.min() >= 0.0 and out.max() <= 2.0, (where, out.min(), out.max())
+        assert out.max() > 0.25, (where, out.max())
 
 
 @pytest.mark.parametrize("shader", SHADERS)

@@ -150,22 +150,12 @@ def fitness_c(problem):
     return fit
 
 
-HIDDEN = ("the tuner counts a NaN output as 0 and clips +-inf to [0, 1] before the clamped RMSE "
-          "(shd_render.errors.rmse via tuner/evaluate.py), so a NaN or inf where the truth is "
-          "near 0 or 1 costs almost nothing; it only reports Fitness.nan, which the Pareto "
-          "frontier ignores")
-
-
-def _expect(name):
-    return name  # HIDDEN was so until tuner/evaluate.tuning_error
-
-
 def test_the_good_variant_is_accurate(problem, interp_path):
     fit = fitness_interp(problem, interp_path)
     assert fit.ok and fit.nan == 0 and fit.error < 1e-3, fit
 
 
-@pytest.mark.parametrize("broken", [_expect(n) for n in BREAKS], indirect=True)
+@pytest.mark.parametrize("broken", BREAKS, indirect=True)
 def test_interpreter_path_reports_a_large_error(problem, interp_path, broken):
     fit = fitness_interp(problem, interp_path)
     assert fit.ok and not math.isnan(fit.error), fit
@@ -176,7 +166,7 @@ def test_interpreter_path_reports_a_large_error(problem, interp_path, broken):
 
 @pytest.mark.gcc
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
-@pytest.mark.parametrize("broken", [_expect(n) for n in BREAKS], indirect=True)
+@pytest.mark.parametrize("broken", BREAKS, indirect=True)
 def test_c_path_reports_a_large_error(problem, broken):
     fit = fitness_c(problem)
     assert fit.ok and not math.isnan(fit.error), fit

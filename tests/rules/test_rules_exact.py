@@ -2,6 +2,7 @@
 against the true Gaussian variance is O(v^2); sigma -> 0; binary ops and whole programs (the
 node-by-node rule with affine rho equals the gradient form). Exactness on affine programs is
 in test_rules_accuracy (the affine cases list `exact`)."""
+import functools
 import math
 
 import numpy as np
@@ -11,12 +12,15 @@ from checks import DELTA_OPS, SMOOTH_OPS, delta_bound_records, delta_records
 from quad import gauss_moments, shd1, shd_moments
 
 
+_delta_records = functools.cache(delta_records)  # every op's records, computed once
+
+
 @pytest.mark.parametrize("expr", [op[0] for op in DELTA_OPS])
 def test_delta_method(expr):
     """E is the plain op at the mean; Var = f'(mu)^2 sigma^2 (f' = 0 for step-like ops)."""
-    idx = [op[0] for op in DELTA_OPS].index(expr)
-    recs = [r for r in delta_records() if r[0] == expr]
-    assert recs and len({r[0] for r in recs}) == 1, idx
+    mus = next(op[3] for op in DELTA_OPS if op[0] == expr)
+    recs = [r for r in _delta_records() if r[0] == expr]
+    assert len(recs) == len(mus), (expr, len(recs), mus)  # one record at each mean
     bad = [r[4] for r in recs if not r[5]]
     assert not bad, "\n".join(bad)
 
