@@ -1,4 +1,8 @@
 """Small helpers shared by the tests."""
+import contextlib
+import os
+import stat
+
 from shd_lang.compile import compile_source
 from shd_lang.interp import evaluate
 
@@ -33,3 +37,47 @@ def copy_tune(master: Path, dest: Path) -> Path:
     anywhere: it records no path of its own)."""
     shutil.copytree(master, dest)
     return dest
+
+
+# ---- the command line and the files it writes ---------------------------------------------
+def shd(capsys, *argv) -> tuple[int, str, str]:
+    """Run `shd ARGV...` in this process: (exit code, stdout, stderr)."""
+    from shd_cli import main
+
+    code = main([str(a) for a in argv])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@contextlib.contextmanager
+def umask(mask: int):
+    old = os.umask(mask)
+    try:
+        yield
+    finally:
+        os.umask(old)
+
+
+def mode(path: Path) -> int:
+    return stat.S_IMODE(path.stat().st_mode)
+
+
+def temporaries(folder: Path) -> list[Path]:
+    """What a failed or unfinished atomic write would leave behind (shd_lang.fileio)."""
+    from shd_lang import fileio
+
+    return [p for p in folder.rglob("*") if p.name.startswith(fileio.TEMP_PREFIX)]
+
+
+# ---- the REPL ------------------------------------------------------------------------------
+def repl(text: str, session=None) -> tuple[str, str, int]:
+    """Feed `text` to a REPL session as piped input: (stdout, stderr, exit code)."""
+    import io
+
+    from shd_cli.repl import loop
+    from shd_cli.repl.reader import Reader
+    from shd_cli.repl.session import Session
+
+    out, err = io.StringIO(), io.StringIO()
+    rc = loop(session or Session(), Reader(stdin=io.StringIO(text), interactive=False), out, err)
+    return out.getvalue(), err.getvalue(), rc

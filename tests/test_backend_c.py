@@ -295,7 +295,6 @@ def test_cli_backend_c_matches_interp(capsys, tmp_path):
 
 def test_a_compiler_timeout_kills_the_whole_compiler_process_group(tmp_path):
     """Killing only the gcc driver on a timeout used to leave cc1 running as an orphan."""
-    import os
     import time
 
     from shd_backend_c.build import BuildError, _run_compiler

@@ -3,14 +3,14 @@ import time
 
 import pytest
 
-from shd_cli import main
+import helpers
 
 
 def shd(capsys, *argv):
-    code = main(list(argv))
-    out = capsys.readouterr()
-    assert "Traceback" not in out.err
-    return code, out.out, out.err
+    """helpers.shd, and no input of this file may cause a traceback."""
+    code, out, err = helpers.shd(capsys, *argv)
+    assert "Traceback" not in err
+    return code, out, err
 
 
 def test_empty_file_is_an_empty_library(tmp_path, capsys):

@@ -1,22 +1,16 @@
-"""The shd command line: output formats, exit codes, rendering."""
+"""The shd command line: output formats, exit codes, rendering (images read back:
+test_cli_images.py)."""
 import json
 import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from shd_cli import main
+from helpers import shd
 
 ROOT = Path(__file__).resolve().parent.parent
 RINGS = ROOT / "examples" / "rings.shd"
-
-
-def shd(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 @pytest.fixture
@@ -90,26 +84,6 @@ def test_console_script_runs_as_a_module():
     r = subprocess.run([sys.executable, "-m", "shd_cli", "check", str(RINGS)],
                        capture_output=True, text=True)
     assert r.returncode == 0 and "ok" in r.stdout
-
-
-oiio = pytest.importorskip("OpenImageIO")
-
-
-def read(path):
-    inp = oiio.ImageInput.open(str(path))
-    data = inp.read_image()
-    inp.close()
-    return data
-
-
-def test_render_png_and_exr(capsys, tmp_path):
-    png, exr = tmp_path / "r.png", tmp_path / "r.exr"
-    code, out, _ = shd(capsys, "render", RINGS, "--size", "48x32", "-o", png)
-    assert code == 0 and "wrote" in out and " ms " in out
-    code, _, _ = shd(capsys, "render", RINGS, "--size", "48x32", "-o", exr)
-    a, b = read(png), read(exr)
-    assert a.shape == (32, 48, 3) and b.shape == (32, 48, 3)
-    assert np.allclose(a, np.clip(b, 0, 1), atol=1 / 255 + 1e-6)
 
 
 def test_failed_render_leaves_existing_output_alone(capsys, tmp_path, prog):

@@ -1,7 +1,6 @@
 """The optional denoiser (render/denoise.py) and where it is offered: `shd render --denoise`
 and `shd tune --denoise`."""
 import json
-import shutil
 import sys
 from pathlib import Path
 

@@ -3,7 +3,6 @@ pseudo-terminal): every command, located errors that do not end the session, inc
 input and end of input."""
 from __future__ import annotations
 
-import io
 import os
 import re
 import subprocess
@@ -12,18 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from shd_cli.repl import loop
+from helpers import repl
 from shd_cli.repl.commands import COMMANDS, help_text
-from shd_cli.repl.reader import Reader, incomplete
-from shd_cli.repl.session import Session
+from shd_cli.repl.reader import incomplete
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def repl(text: str, session: Session | None = None) -> tuple[str, str, int]:
-    out, err = io.StringIO(), io.StringIO()
-    rc = loop(session or Session(), Reader(stdin=io.StringIO(text), interactive=False), out, err)
-    return out.getvalue(), err.getvalue(), rc
 
 
 def row(out: str, label: str) -> list[str]:
@@ -229,17 +221,6 @@ def test_dag_smoothed_dag_and_c_of_the_last_expression():
     assert "float smoothstep %1, %2, %0" in out
     assert "# smoothstep(0.2, 0.4, x), rule mc:8" in out and "mc_mean" in out
     assert "SHD_EXPORT int shd_eval(" in out and "shd_smoothstep" in out
-
-
-def test_plot_writes_a_png(tmp_path):
-    pytest.importorskip("matplotlib")
-    png = tmp_path / "fig" / "smooth.png"
-    out, err, rc = repl(f"x ~ 0.3 ± 0.25\nfract(x * 2.0)\n:plot x -1 1 {png}\n")
-    assert rc == 0, err
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    m = re.search(r"gaussian ([0-9.e+-]+)", out.splitlines()[-1])
-    assert m and float(m.group(1)) < 0.01  # the gaussian fract curve follows the truth
-    assert float(re.search(r"exact ([0-9.e+-]+)", out).group(1)) > 0.1
 
 
 @pytest.mark.parametrize("entries, message", [

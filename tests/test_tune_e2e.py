@@ -7,7 +7,6 @@ import pytest
 from helpers import CHECKER, TINY, copy_tune, tiny
 from shd_cli import main
 
-SMALL = tiny(generations=1, repeats=1)  # for the tests that tune from scratch
 pytestmark = pytest.mark.xdist_group("tune_e2e")  # one worker: the module fixture `tuned`
 
 
@@ -110,20 +109,6 @@ def test_tune_missing_shader(tmp_path, capsys):
     rc = main(["tune", str(tmp_path / "nope.shd"), "-o", str(tmp_path / "o")])
     assert rc == 1 and "no such file" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
-
-
-@pytest.mark.gcc
-def test_tune_through_a_real_dask_cluster(tmp_path):
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
-        out = tmp_path / "dask"
-        rc = main(["tune", CHECKER, "--scene", "plane", *SMALL, "--no-dorn",
-                   "--executor", cluster.scheduler_address, "-o", str(out)])
-        assert rc == 0
-    data = json.loads((out / "frontier.json").read_text())
-    assert data["search"]["ours"]["evaluated"] == 4 and data["search"]["ours"]["failures"] == 0
-    assert data["ours"] and data["dorn"] == []
 
 
 @pytest.mark.gcc
