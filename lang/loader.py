@@ -9,11 +9,11 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+from shd_stdlib import DIR as STDLIB
+
 from . import syntax as S
 from .diagnostics import CompileError, InputError, Note, SourceMap, Span, error
 from .parser import normalize_newlines, parse
-
-STDLIB = Path(__file__).resolve().parent.parent / "stdlib"
 
 
 def read_source(path: Path) -> str:
