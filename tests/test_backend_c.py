@@ -107,7 +107,7 @@ def smoothed_agree(path, rule):
 
 
 # Every program under every rule; the default run takes slices.COVER (every op under each rule).
-@pytest.mark.parametrize("path, rule", corpus_params(PROGRAMS, every_program=False))
+@pytest.mark.parametrize("path, rule", corpus_params(PROGRAMS, every_program=False, backend="c"))
 def test_smoothed_c_matches_interpreter(path, rule):
     smoothed_agree(path, rule)
 

@@ -60,6 +60,15 @@ def test_every_rule_of_the_registry_is_in_the_matrices():
     assert set(slices.COVER) == set(slices.RULES)
 
 
+def test_what_c_cannot_build_is_only_in_the_slow_run():
+    params = slices.corpus_params(PROGRAMS, every_program=False, backend="c")
+    skipped = {(p.values[0].stem, p.values[1]) for p in params
+               if any(m.name == "skip" for m in p.marks)}
+    assert skipped == set(slices.C_TOO_LARGE)
+    assert all(any(m.name == "slow" for m in p.marks) for p in params
+               if (p.values[0].stem, p.values[1]) in skipped)
+
+
 def test_every_program_is_smoothed_in_the_default_run():
     params = slices.corpus_params(PROGRAMS, every_program=True)
     fast = {p.values[0].stem for p in params if not p.marks}
