@@ -57,7 +57,7 @@ static inline double shd_normal(uint64_t stream, uint64_t point, uint64_t sample
     return sqrt(-2.0 * log(u1)) * cos(2.0 * 3.141592653589793 * u2);
 }
 
-/* Gabor noise: the same routine as lang/gabor.py (BENCHMARK.md §7.1.1). mode 0: the noise,
+/* Gabor noise: the same routine as lang/gabor.py (docs/benchmark.md#the-seven-shaders). mode 0: the noise,
  * 1: d/du, 2: d/dv, 3: the noise filtered by N(0, diag(vu, vv)). */
 #define SHD_GABOR_K 1.0
 #define SHD_GABOR_A 0.05

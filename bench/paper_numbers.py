@@ -1,8 +1,8 @@
-"""The paper's own numbers (Yang & Barnes 2018), as transcribed in BENCHMARK.md §11.
+"""The paper's own numbers (Yang & Barnes 2018), as transcribed in docs/benchmark.md#where-the-numbers-are.
 
 Figure 5 (plane): frame ms, the time ratio to no-AA (rounded to an integer, as printed) and
 the L2 error, for no AA, ours, Dorn et al. and supersampling. The row attribution of four rows
-is inferred (marked `uncertain`), see BENCHMARK.md. The paper ran on an Intel Core i7-6950X
+is inferred (marked `uncertain`), see docs/benchmark.md. The paper ran on an Intel Core i7-6950X
 (10 cores), measured errors at t = 0 on 8-bit images: compare ratios and errors, not ms.
 Table 2: the share of the rules in the variants of Figures 1 and 5, and over all 21 frontiers.
 """

@@ -31,7 +31,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(
         prog="bench/suite.py", description=__doc__.split("\n\n")[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="Combinations are SHADER_PARALLAX@GEOMETRY (BENCHMARK.md §1), e.g. "
+        epilog="Combinations are SHADER_PARALLAX@GEOMETRY (docs/benchmark.md), e.g. "
                "checkerboard_ripples@plane. Sets: plane (the 21 plane programs), figure7 (the "
                "7 shader/parallax pairs of the paper's Figures 1 and 5 on sphere and saddle), "
                "all (63). --set and --combo add up, in the order given; --shader, --parallax "

@@ -1,7 +1,7 @@
-"""The benchmark suite's combinations (BENCHMARK.md §1) and where their results live.
+"""The benchmark suite's combinations (docs/benchmark.md) and where their results live.
 
 A combination is one (base shader, parallax, geometry) triple, written `bricks_none@plane`
-as in BENCHMARK.md; its result directory is `OUT/bricks-plane-none` (what `shd tune -o`
+as in docs/benchmark.md; its result directory is `OUT/bricks-plane-none` (what `shd tune -o`
 wrote). Shared by bench/suite.py (tuning), bench/suite_transfer.py and the summary scripts.
 """
 from __future__ import annotations

@@ -146,7 +146,8 @@ def figure5_section(rows: list[tuple[Combo, dict]]) -> list[str]:
                    f"{_ratio(s32)}, {_f(s32 and s32['error'])} |")
     out += ["", "### Beside the paper's Figure 5", "",
             "The paper's numbers (i7-6950X, errors at t = 0 on 8-bit images; ⚠ rows have an "
-            "inferred attribution, BENCHMARK.md §11) and ours. \"Ours at the paper's error\": our "
+            "inferred attribution, docs/benchmark.md#where-the-numbers-are) and ours. "
+            "\"Ours at the paper's error\": our "
             "fastest variant whose error is at most the paper's \"ours\" error — the target is a "
             "ratio no larger than the paper's.", "",
             "| combination | paper no AA L2 | paper ours (ratio), L2 | paper Dorn (ratio), L2 | "

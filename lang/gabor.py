@@ -1,4 +1,4 @@
-"""Gabor noise (Lagae et al. 2009, isotropic impulses), as BENCHMARK.md §7.1.1 specifies:
+"""Gabor noise (Lagae et al. 2009, isotropic impulses), as docs/benchmark.md#the-seven-shaders specifies:
 the exact noise, its partial derivatives, and its per-impulse filtered version.
 
 One routine enumerates the impulses of the 3x3 cells around each point (cell grid, seeds,

@@ -1,5 +1,6 @@
 """The paper's error: RMSE of clamp01(image) against clamp01(reference), on floats. A NaN
-in the image counts as 0 and is reported as a failure count (BENCHMARK.md §9.2)."""
+in the image counts as 0 and is reported as a failure count
+(docs/benchmark.md#the-tuning-set-and-the-tuning-error)."""
 from __future__ import annotations
 
 from dataclasses import dataclass

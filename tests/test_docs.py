@@ -138,3 +138,46 @@ def test_the_option_parser_of_these_tests_can_fail():
         ["--denoise-coarse", "--no-search"]
     assert _listed_commands("  COMMAND\n    check     type-check\n    emit-c    write\n") == \
         ["check", "emit-c"]
+
+
+# ---- the code's pointers into docs/ ----------------------------------------------------------
+CODE = [p for d in ("lang", "backend_c", "render", "tuner", "cli", "bench", "stdlib", "examples",
+                    "tests") for p in sorted((ROOT / d).rglob("*"))
+        if p.suffix in (".py", ".shd", ".h", ".lark") and "__pycache__" not in p.parts]
+DOC_REF = re.compile(r"docs/([a-z_]+)\.md((?:#[a-z0-9-]+)?(?:(?:,| and|/) ?\n?\s*(?://|#)?\s*#[a-z0-9-]+)*)")
+OUTSIDE = re.compile(r"\b(?:SMOOTHING|BENCHMARK|DESIGN)(?:\.md)?\s*§|\b(?:SMOOTHING|BENCHMARK|DESIGN)"
+                     r"\.md|\.\./shared/")
+
+
+def code_refs(text: str) -> list[tuple[str, str]]:
+    """(doc, anchor or "") of every docs/NAME.md[#anchor][, #anchor ...] in a source text."""
+    out = []
+    for m in DOC_REF.finditer(text):
+        anchors = re.findall(r"#([a-z0-9-]+)", m.group(2)) or [""]
+        out += [(m.group(1), a) for a in anchors]
+    return out
+
+
+@pytest.mark.parametrize("path", CODE, ids=lambda p: str(p.relative_to(ROOT)))
+def test_code_points_into_the_repository_docs(path):
+    """Comments, docstrings and --help texts cite docs/NAME.md#heading, which must exist; no
+    source cites the reference notes that live outside the repository."""
+    from test_readme import slugs
+
+    if path.name in ("test_docs.py", "test_readme.py"):  # they quote bad references on purpose
+        return
+    text = path.read_text(encoding="utf-8")
+    bad = [m.group(0) for m in OUTSIDE.finditer(text)]
+    assert not bad, f"{path.name} cites notes outside the repository: {bad}"
+    for doc, anchor in code_refs(text):
+        page = ROOT / "docs" / f"{doc}.md"
+        assert page.is_file(), f"{path.name}: docs/{doc}.md does not exist"
+        assert not anchor or anchor in slugs(page), f"{path.name}: docs/{doc}.md has no #{anchor}"
+
+
+def test_code_refs_are_read_as_written():
+    text = ("(docs/smoothing.md#dorn and #exact) x docs/benchmark.md y\n"
+            "# (docs/smoothing.md#sin-cos-exp-exp2,\n#numerical-hazards) SMOOTHING.md §2")
+    assert code_refs(text) == [("smoothing", "dorn"), ("smoothing", "exact"), ("benchmark", ""),
+                               ("smoothing", "sin-cos-exp-exp2"), ("smoothing", "numerical-hazards")]
+    assert OUTSIDE.search(text) and not OUTSIDE.search("docs/smoothing.md")

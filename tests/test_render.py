@@ -143,7 +143,7 @@ def test_cli_render_errors(capsys, tmp_path):
 @pytest.mark.parametrize("rule", ["gaussian", "dorn"])
 @pytest.mark.parametrize("shader", SHADERS)
 def test_smoothed_combinations_have_no_nan(shader, rule):
-    """BENCHMARK.md §13: g under all-gaussian and all-dorn has no NaN (dorn may overflow to
+    """g under all-gaussian and all-dorn has no NaN (dorn may overflow to
     inf on curved geometry: its sigma rule for A/B is sigma_a/sigma_b)."""
     from shd_backend_c.compile import evaluate_c
     from shd_lang.rules.lower import LowerConfig, lower

@@ -1,4 +1,5 @@
-"""The benchmark scenes (BENCHMARK.md §4–§7, checked per §13): the geometry modules
+"""The benchmark scenes (docs/benchmark.md: geometries, parallax mappings, lighting, shaders): the
+geometry modules
 (stdlib/geometry/*.shd) against hand-computed points and an independent numpy model, their
 frames, hit indicators and coverage; the parallax mappings (stdlib/parallax/*.shd) and their
 analytic slopes; the seven base shaders (examples/*.shd) against numpy transcriptions of §6/§7

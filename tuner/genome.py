@@ -1,4 +1,4 @@
-"""The genome of the search (BENCHMARK.md §10): one gene per approximable node.
+"""The genome of the search (docs/benchmark.md#the-genetic-search-in-brief): one gene per approximable node.
 
 A node is approximable when it depends on a random input (the pixel position) and is not an
 input itself; nodes computed from constants and uniforms alone carry no gene. Genes are

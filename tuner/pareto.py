@@ -1,4 +1,5 @@
-"""Pareto frontiers over (time, error), both minimised (BENCHMARK.md §10, "Frontier").
+"""Pareto frontiers over (time, error), both minimised
+(docs/benchmark.md#the-genetic-search-in-brief, "Frontier").
 
 Points are sorted by (time, error, id) with NaN as +inf; the first finite point is kept,
 then every point whose error is strictly below the last kept one. Ranks come from peeling

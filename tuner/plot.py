@@ -1,6 +1,6 @@
 """The time–error plot of a tuning result, after the paper's Figure 6: frame time (ms, log
 scale) against the held-out mean error, with our frontier, the Dorn frontier, supersampling
-SS_N, the plain shader and the noise floor (BENCHMARK.md §9.1)."""
+SS_N, the plain shader and the noise floor (docs/benchmark.md#ground-truth)."""
 from __future__ import annotations
 
 import math

@@ -1,5 +1,5 @@
 """The tuning problem: a scene program, its gene space and its fixed tuning set
-(BENCHMARK.md §9.3).
+(docs/benchmark.md#the-tuning-set-and-the-tuning-error).
 
 The tuning set is a seeded set of points (x, y, t) — x ~ U[0, W), y ~ U[0, H), t ~ U[0, 1] on
 one camera path — the same for every variant of a program. Its ground truth is the clamped

@@ -1,4 +1,4 @@
-"""Re-measuring variants on full frames (BENCHMARK.md §9.4–§9.6), which is what reports show.
+"""Re-measuring variants on full frames (docs/benchmark.md#reported-error-and-time), which is what reports show.
 
 A variant is a program DAG (the plain shader, a supersampled one, or a smoothed one under a
 schedule). It is compiled with the pixel position varying and time and camera path as

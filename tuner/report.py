@@ -2,7 +2,7 @@
 (DIR/time_error.png), the rule-usage statistics (DIR/rule_usage.json and .md) and a
 self-contained DIR/report.html (inline CSS, no scripts, images by relative path).
 
-It displays what the tuner measured and decided (BENCHMARK.md §9.4–§9.7); it computes nothing
+It displays what the tuner measured and decided (docs/benchmark.md#reported-error-and-time); it computes nothing
 but the rule shares and formatting. Every failure in the file is listed, none is dropped."""
 from __future__ import annotations
 
@@ -342,7 +342,7 @@ def headline_section(data: dict) -> str:
         ("SS*", find_ss(data, headline.get("ss_star")),
          "the SS_N whose time is closest to that of Ours*"),
     ]
-    out = ["<h2>Headline (BENCHMARK §9.7)</h2>",
+    out = ["<h2>Headline (docs/benchmark.md#frontiers-and-headline-rows)</h2>",
            '<table class="headline"><thead><tr><th>row</th><th>variant</th><th>frame ms</th>'
            "<th>ratio to plain</th><th>mean error</th><th>transfer error (path 2)</th>"
            "<th>definition</th></tr></thead><tbody>"]
@@ -517,7 +517,7 @@ def usage_section(usage: dict) -> str:
            "median (lower median for an even count) and slowest by frame time. ρ shares: at "
            "the binary + − × ÷ nodes, where ρ matters. For comparison, the paper reports "
            "that on its frontiers 87% of variants use ρ = 0, 4% a constant ρ and 6% the affine ρ "
-           "(BENCHMARK §11).</p>"]
+           "(docs/benchmark.md#where-the-numbers-are).</p>"]
     for search, name in (("ours", "Ours"), ("dorn", "Dorn et al. 2015")):
         u = usage[search]
         out.append(f"<h3>{esc(name)} ({esc(u.get('count'))} frontier variants)</h3>")

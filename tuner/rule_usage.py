@@ -1,5 +1,5 @@
 """How often each rule family appears on a frontier, in the shape of the paper's Table 2
-(BENCHMARK.md §11): shares of the approximable nodes per family, pooled over the whole
+(docs/benchmark.md#where-the-numbers-are): shares of the approximable nodes per family, pooled over the whole
 frontier and for its fastest, median and slowest variants, and the pooled ρ-mode shares at
 the nodes where ρ matters (binary + − × ÷).
 

@@ -1,4 +1,4 @@
-"""The genetic search over schedules (BENCHMARK.md §10).
+"""The genetic search over schedules (docs/benchmark.md#the-genetic-search-in-brief).
 
 Assumes an `Evaluator` that turns a batch of genomes into fitnesses (time, error). Guarantees:
 one seeded generator drives every random choice, so given the same fitness values a run is

@@ -1,15 +1,15 @@
 """Compact-kernel rules: `box` (half-width h = sqrt(3) sigma) and `tent` (w = sqrt(6) sigma),
 both matching the Gaussian's variance, narrowed to lambda * r (lambda = 1/2) where r is the
 distance from the mean to the op's nearest undefined point, so the kernel never leaves the
-domain (SMOOTHING.md §2). At r = 0 (mean on or past the edge) the plain value is returned.
+domain (docs/smoothing.md#box-and-tent). At r = 0 (mean on or past the edge) the plain value is returned.
 
 - powers (sqrt, inversesqrt, pow with a constant exponent, 1/x) and log: the scale-free
   series of lang/rules/series.py: cancellation-free E and Var;
 - tan, asin, acos, atan: Gauss-Legendre quadrature over the kernel (12 nodes for the box,
   8 per half for the tent), centred Var; exact to ~1e-13 since the nearest singularity is at
   least two half-widths away;
-- fract, floor, ceil, mod: antiderivatives in reduced coordinates (SMOOTHING.md §2.1);
-- `truncated` (fract, mod): the paper's truncated tent near a jump (SMOOTHING.md §3).
+- fract, floor, ceil, mod: antiderivatives in reduced coordinates (docs/smoothing.md#box-and-tent);
+- `truncated` (fract, mod): the paper's truncated tent near a jump (docs/smoothing.md#truncated).
 """
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def half_width(kernel: str, s: Stat, r: F | None) -> F:
 
 # ---- powers and log: the scale-free series ---------------------------------------------------
 def box_power(ctx: NodeCtx, s: Stat, p: float, kernel: str) -> Stat:
-    """x^p: E = mu^p sum e_k t^2k, Var = mu^2p sum v_k t^2k with t = h/mu (SMOOTHING.md §2.2)."""
+    """x^p: E = mu^p sum e_k t^2k, Var = mu^2p sum v_k t^2k with t = h/mu (docs/smoothing.md#box-and-tent)."""
     mu = s.mean
     if not s.random:
         return Stat(mu.ap("pow", float(p)), None)
@@ -136,7 +136,7 @@ def _make(kernel: str):
 
     @rule(kernel, "fract", "floor", "ceil")
     def periodic(ctx: NodeCtx) -> Stat:
-        """fract/floor by antiderivatives of the reduced argument (SMOOTHING.md §2.1)."""
+        """fract/floor by antiderivatives of the reduced argument (docs/smoothing.md#box-and-tent)."""
         s = ctx.args[0]
         return periodic_kernel(ctx.node.op, s.mean, s.sigma, kernel)
 
@@ -177,7 +177,7 @@ ATAN_NODES = 10
 def _atan_wide(s: Stat, h: F, kernel: str) -> tuple[F, F]:
     """atan under a kernel wider than 1/2: its poles at +-i are then close to the support
     relative to its size, so plain Gauss-Legendre converges slowly. E is exact from the
-    antiderivatives of SMOOTHING.md §2.1; Var is centred composite Gauss-Legendre on panels
+    antiderivatives of docs/smoothing.md#box-and-tent; Var is centred composite Gauss-Legendre on panels
     split where mu + h u crosses 0, +-1/2, +-1, +-2, ..., +-4096 (geometric in |x|, so each
     panel sees the poles at a fixed relative distance)."""
     mu = s.mean
@@ -332,7 +332,7 @@ LOCAL_PIECES = (-2, -1, 0, 1, 2)
 
 def local_periodic(centre: F, h: F, kernel: str, is_floor: bool, exact=None) -> tuple[F, F]:
     """Kernel moments of fract (or floor) around a centre within about [-1, 2), half-width
-    h <= 1, by the local form of SMOOTHING.md §2.2: per unit piece, exact polynomial kernel
+    h <= 1, by the local form of docs/smoothing.md#box-and-tent: per unit piece, exact polynomial kernel
     moments in s = (x - centre)/h, with no 1/h^2 anywhere (exact down to sigma = 1e-200).
     exact = (mu, n0): the centre is mu - n0, and the breakpoints' offsets from it are taken
     as (n0 + n) - mu, so that a tiny negative mu (whose reduced centre rounds to 1) keeps its
@@ -371,7 +371,7 @@ HUGE_KERNEL = 2.0 ** 52  # half-widths past this cover > 2^52 periods: the perio
 
 
 def periodic_kernel(op: str, mu: F, sigma: F, kernel: str) -> Stat:
-    """Box or tent moments of fract, floor or ceil: the local form of SMOOTHING.md §2.2 for
+    """Box or tent moments of fract, floor or ceil: the local form of docs/smoothing.md#box-and-tent for
     half-widths up to 1, the antiderivatives of the reduced argument above. Degrades
     deliberately at the ends of the double range: a half-width below 1e-300 (1/h would
     overflow) is a point, the plain value with Var 0; past 2^52 the kernel covers so many
@@ -416,7 +416,7 @@ T1, T2 = 0.25, 0.5
 
 
 def truncated_fract(mu: F, sigma: F) -> Stat:
-    """YB18's de-biasing heuristic (SMOOTHING.md §3): near a jump, keep one side of the tent."""
+    """YB18's de-biasing heuristic (docs/smoothing.md#truncated): near a jump, keep one side of the tent."""
     m = mu - mu.ap("floor")
     w = SQRT6 * sigma
     width = 2.0 * w

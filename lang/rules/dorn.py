@@ -1,5 +1,5 @@
 """`dorn`: Dorn et al. 2015 as improved by Yang & Barnes 2018 — the baseline we compare
-against, implemented as specified (SMOOTHING.md §6), not better.
+against, implemented as specified (docs/smoothing.md#dorn), not better.
 
 Mean: the op's Gaussian-table mean (the `gaussian` rule, or the `box` rule for ops without
 one) at the inputs' means and *propagated* sigmas, with rho = 0 (E[AB] = mu_a mu_b).
@@ -52,7 +52,7 @@ def dorn(ctx: NodeCtx) -> Stat:
 
     Dorn's sigma of A/B (s_a / s_b) makes sigmas explode through ray normalisation on curved
     geometry, and the moments of high powers then overflow. Results saturate deliberately
-    at the largest double (SMOOTHING.md §1.4), so that an overflow stays a huge value and
+    at the largest double (docs/smoothing.md#sin-cos-exp-exp2), so that an overflow stays a huge value and
     never becomes inf - inf or 0 * inf = NaN further down; a mean that is already NaN from
     such an overflow inside the rule saturates the same way (it is meaningless either way,
     and a NaN would poison every pixel it reaches)."""

@@ -3,7 +3,7 @@
 E = f(mu) (the op at its inputs' means). Var = sum_i f_i^2 v_i + 2 sum_{i<j} f_i f_j Cov_ij,
 with the partial derivatives f_i of the op's row at the means and Cov from the `rho` option
 (affine by default, so a chain of exact nodes propagates sigma exactly like the Jacobian of
-the whole subgraph). Source: SMOOTHING.md §7. Ops that take bools (select, and, or, not) use
+the whole subgraph). Source: docs/smoothing.md#exact. Ops that take bools (select, and, or, not) use
 their multilinear extension, which equals the op on {0, 1} and accepts probabilities.
 """
 from __future__ import annotations
@@ -86,7 +86,7 @@ def _finite(x: F) -> F:
 
 
 def secant_fallback(ctx: NodeCtx, means: list, out: F, var: F) -> Stat:
-    """The graceful degradation of the delta method at a singular point (SMOOTHING.md §7 has
+    """The graceful degradation of the delta method at a singular point (docs/smoothing.md#exact has
     no answer there). Mean: where f(mu) is NaN, the average of f(mu + sigma) and f(mu - sigma)
     (all random arguments moved together), or the one of them that is finite, or 0 for
     opposite infinities (the principal value). Variance: where the delta variance is not

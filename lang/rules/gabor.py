@@ -1,4 +1,4 @@
-"""The `gaussian` rule for Gabor noise (BENCHMARK.md §7.1.1, SMOOTHING.md §9).
+"""The `gaussian` rule for Gabor noise (docs/benchmark.md#the-seven-shaders, docs/smoothing.md#gabor-noise).
 
 Mean: the same impulses as the exact noise, each kernel replaced by its exact convolution
 with N(0, diag(v_u, v_v)) (the internal op gabor_filtered); the u-v correlation is ignored.

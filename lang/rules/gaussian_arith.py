@@ -1,7 +1,7 @@
 """Adaptive-Gaussian rules for arithmetic, comparisons, logic, select and min/max.
 
 Inputs are modelled as jointly Gaussian with Cov from the `rho` option (zero, affine,
-sampled; the same node on both sides is exactly rho = 1). Formulas: SMOOTHING.md §4.
+sampled; the same node on both sides is exactly rho = 1). Formulas: docs/smoothing.md#gaussian.
 """
 from __future__ import annotations
 
@@ -71,7 +71,7 @@ def add_sub(ctx: NodeCtx) -> Stat:
 
 def power_of_known(ctx: NodeCtx, operand: str, n: int) -> Stat | None:
     """Exact moments of f(X)^n for f = exp (any n) and f = sin, cos (n = 2), from X's own
-    moments: e^(nX) and the sin^2/cos^2 rows of SMOOTHING.md §1.3. None if not applicable."""
+    moments: e^(nX) and the sin^2/cos^2 rows of docs/smoothing.md#sin-cos-exp-exp2. None if not applicable."""
     node = ctx.lower.dag.nodes[operand]
     if node.op not in ("sin", "cos", "exp") or (node.op != "exp" and n != 2):
         return None
@@ -103,7 +103,7 @@ def mul(ctx: NodeCtx) -> Stat:
 def reciprocal(ctx: NodeCtx, s: Stat, kernel: str = "box") -> Stat:
     """1/B by the adaptive compact kernel (half-width min(sqrt(3) sigma, |mu|/2) for the box,
     min(sqrt(6) sigma, |mu|/2) for the tent): E = (1/mu) sum e_k t^2k, Var = mu^-2 sum
-    v_k t^2k with t = h/mu, the cancellation-free series of SMOOTHING.md §2.2."""
+    v_k t^2k with t = h/mu, the cancellation-free series of docs/smoothing.md#box-and-tent."""
     from .compact import half_width
     from .series import horner_t2, power_series
 
@@ -132,7 +132,7 @@ def _division(kernel: str):
         cov_ar = 0.0 if _is_zero(cov_ab) else -cov_ab * sqrt(r.var) / c.sigma
         return product(a, r, cov_ar)
     div.__doc__ = (f"""A/B: a deterministic B scales (mu_a/b, v_a/b^2), exactly; otherwise A * R
-    with R = 1/B by the adaptive {kernel} and rho(A, R) = -rho(A, B) (SMOOTHING.md §4).""")
+    with R = 1/B by the adaptive {kernel} and rho(A, R) = -rho(A, B) (docs/smoothing.md#gaussian).""")
     return div
 
 
@@ -187,7 +187,7 @@ def logic(ctx: NodeCtx) -> Stat:
 
 @rule("gaussian", "select", guarded=False)
 def select(ctx: NodeCtx) -> Stat:
-    """Mixture with p = E[c], c independent of a and b (SMOOTHING.md §4):
+    """Mixture with p = E[c], c independent of a and b (docs/smoothing.md#gaussian):
     E = p mu_a + (1-p) mu_b, Var = p v_a + (1-p) v_b + p(1-p)(mu_a - mu_b)^2.
     p in {0, 1} takes one side for real, so an inf or NaN on the other cannot leak."""
     c, a, b = ctx.args

@@ -1,5 +1,5 @@
 """Exact Gaussian rules for piecewise ops: clamp, smoothstep, fract, floor, ceil, mod and
-integer powers (SMOOTHING.md §1.2, 1.6-1.8).
+integer powers (docs/smoothing.md#pow, #piecewise-polynomials-clamp-smoothstep, #fract-floor-ceil-mod).
 
 Breakpoints must not be random: deterministic ones may still vary per point (uniforms). A
 random bound of clamp goes through Clark's max/min instead; random smoothstep edges and a
@@ -108,7 +108,7 @@ RATIO_SWITCH = 1.0  # sd of A/B above which the linearised ratio would need more
 @rule("gaussian", "mod", params=RHO_PARAM)
 def mod_rule(ctx: NodeCtx) -> Stat:
     """mod(x, c) = c fract(x/c). Deterministic c: exact, E = c E_fract(mu/c, sigma/|c|),
-    Var = c^2 Var_fract. Random c: the linearised-ratio rule of SMOOTHING.md §4 (R = A/B
+    Var = c^2 Var_fract. Random c: the linearised-ratio rule of docs/smoothing.md#gaussian (R = A/B
     linearised, B regressed on R, both moments by the §1.6 recipe; exact for constant B,
     within ~2% for sigma_B/|mu_B| <= 0.033), falling back to the frozen divisor (YB18) when
     sd(R) > 1."""
@@ -221,7 +221,7 @@ MAX_EXACT_POWER = 64
 @rule("gaussian", "pow", params=RHO_PARAM)
 def pow_rule(ctx: NodeCtx) -> Stat:
     """A constant integer exponent 0 <= n <= 64: exact Gaussian moments, with the stable
-    Hermite-chaos Var = sum_k v^k/k! (n!/(n-k)!)^2 E[X^(n-k)]^2 (SMOOTHING.md §1.2); exact
+    Hermite-chaos Var = sum_k v^k/k! (n!/(n-k)!)^2 E[X^(n-k)]^2 (docs/smoothing.md#pow); exact
     rows for exp(X)^n and sin/cos(X)^2. Any other constant exponent has no Gaussian
     smoothing: the adaptive box power. A random exponent: pow(x, y) = exp(y log x), with log
     by the adaptive box and exp's Gaussian moments (an approximation)."""
@@ -232,7 +232,8 @@ def pow_rule(ctx: NodeCtx) -> Stat:
 
         known = power_of_known(ctx, ctx.node.args[0], int(p))
         return known if known is not None else _int_power(x, int(p))
-    if p is not None:  # no Gaussian smoothing exists: the adaptive box (SMOOTHING.md §1.9)
+    # no Gaussian smoothing exists: the adaptive box (docs/smoothing.md#what-has-no-gaussian-rule)
+    if p is not None:
         from .compact import box_power
 
         return box_power(ctx, x, p, "box")

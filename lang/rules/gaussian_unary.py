@@ -1,4 +1,5 @@
-"""Adaptive-Gaussian rules for smooth and step-like unary ops (SMOOTHING.md §1.3-1.5, 1.9).
+"""Adaptive-Gaussian rules for smooth and step-like unary ops (docs/smoothing.md#sin-cos-exp-exp2,
+#abs-sign-step-and-comparisons, #atan-atan2).
 
 Each is exact for a Gaussian input except atan and atan2, which have no closed form and use
 Gauss-Hermite quadrature (documented accuracy: about 4e-10 for sigma <= 0.3, degrading for

@@ -1,4 +1,5 @@
-"""Moments of piecewise polynomials of a Gaussian (SMOOTHING.md §1.6), as DAG fragments.
+"""Moments of piecewise polynomials of a Gaussian, as DAG fragments
+(docs/smoothing.md#piecewise-polynomials-clamp-smoothstep).
 
 `partial_moments` gives I_k(a, b) = int_a^b t^k phi(t) dt without cancellation: upper tails
 for a >= 0, mirrored lower tails for b <= 0, an erf difference when the piece straddles 0.
@@ -106,7 +107,7 @@ def piece_moments(mu: F, sigma: F, pieces: list, narrow: bool = True,
 
     pieces: (lo, hi, coeffs, anchor): on [lo, hi) (None = infinite),
     f(x) = sum_j coeffs[j] (x - anchor)^j. A finite piece narrower than sigma is integrated
-    with 24-point Gauss-Legendre instead (the shifted expansion cancels there, SMOOTHING.md
+    with 24-point Gauss-Legendre instead (the shifted expansion cancels there, docs/smoothing.md
     §1.6); the density is smooth across it, so that is exact to rounding. Callers whose
     pieces are never narrower than sigma pass narrow=False and build no quadrature."""
     prepared = []
@@ -157,8 +158,8 @@ def piece_moments(mu: F, sigma: F, pieces: list, narrow: bool = True,
 def _if_mass(mass, term):
     """A piece's term where it carries probability mass, else 0, as a real branch: far from
     mu the shifted coefficients (mu - anchor)^j can overflow while the piece's moments
-    underflow to 0, and inf * 0 is NaN (SMOOTHING.md §10). A piece whose mass underflows
-    contributes below 1e-300 times its values."""
+    underflow to 0, and inf * 0 is NaN (docs/smoothing.md#numerical-hazards-and-how-the-rules-avoid-them).
+    A piece whose mass underflows contributes below 1e-300 times its values."""
     if not isinstance(mass, F):
         return term
     return where(mass > 0.0, term, 0.0)

@@ -2,8 +2,9 @@
 
 At each representative point x_j, draw n samples x_j + s * N(0, I), evaluate the unsmoothed
 program, and take the Pearson correlation r_j of the node's two operands; store
-rho = tanh(mean_j atanh(r_j)) with |r_j| clipped to 1 - 1e-6 (SMOOTHING.md §5). Points
-where an operand does not vary are skipped. Deterministic under the config's seed.
+rho = tanh(mean_j atanh(r_j)) with |r_j| clipped to 1 - 1e-6
+(docs/smoothing.md#correlation-rhozeroaffinesampled). Points where an operand does not vary are
+skipped. Deterministic under the config's seed.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Cancellation-free kernel moments of scale-free functions (SMOOTHING.md §2.2).
+"""Cancellation-free kernel moments of scale-free functions (docs/smoothing.md#box-and-tent).
 
 If f(mu (1 + t U)) = f(mu)-scale * sum_n c_n t^n U^n, with U the normalised box or tent on
 [-1, 1] (moments M_2k = 1/(2k+1), or 2/((2k+1)(2k+2))), then

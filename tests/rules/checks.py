@@ -1,4 +1,4 @@
-"""Checks of the `exact`, `dorn` and program-level claims (SMOOTHING §5-§7), and the Monte-
+"""Checks of the `exact`, `dorn` and program-level claims (docs/smoothing.md#exact, #dorn), and the Monte-
 Carlo statistics (§8), as functions shared by the tests and worst_errors.py. Each returns
 records (label, rule, abs err E, rel err Var, where, ok)."""
 from __future__ import annotations
@@ -9,7 +9,7 @@ import numpy as np
 
 from quad import gauss_moments, shd1
 
-# ---- exact: E = f(mu), Var = f'(mu)^2 v (SMOOTHING §7) ----------------------------------------
+# ---- exact: E = f(mu), Var = f'(mu)^2 v (docs/smoothing.md#exact) ----------------------------------------
 # (expr, f, f', mus) for ops with a derivative; f' = 0 where the op is piecewise constant.
 DELTA_OPS = [
     ("sin(x)", np.sin, np.cos, (-2.0, 0.3, 1.2, 12345.6)),
@@ -78,7 +78,7 @@ DELTA_SIGMAS = (1e-2, 1e-3, 1e-4)
 def delta_bound_records(sigmas=DELTA_SIGMAS):
     """|Var_exact - Var_true| <= K v^2 with K = 2 |f' f''' + f''^2 / 2| (the v^2 term of the
     Hermite expansion Var = v f'^2 + v^2 (f' f''' + f''^2/2) + O(v^3)), plus v^3 and rounding
-    slack (SMOOTHING §7: 'bounded by K v^2 with K set by f''')."""
+    slack (docs/smoothing.md#exact: 'bounded by K v^2 with K set by f''')."""
     out = []
     for expr, f, d1, d2, d3, mus in SMOOTH_OPS:
         for s in sigmas:

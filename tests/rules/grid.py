@@ -139,22 +139,22 @@ add(Case("x*x", "x * x", ("gaussian",), lambda mu, s: gauss_moments(lambda x: x 
          lambda x: x * x, POW_MUS))
 
 
-# squares of sin and exp: SMOOTHING §0/§1.3/§1.4 say these have their own closed forms
+# squares of sin and exp: docs/smoothing.md#sin-cos-exp-exp2 says these have their own closed forms
 add(Case("sin(x)*sin(x)", "sin(x) * sin(x)", ("gaussian",),
          _periodic_smooth(lambda x: math.sin(x) ** 2, lambda m, d: sin_shift(m, d) ** 2),
          lambda x: np.sin(x) ** 2, (-1.0, 0.0, 0.3, 0.7, 2.0, 12345.6),
          sigmas=(1e-3, 0.3), sigmas_full=(1e-3, 0.05, 0.3, 1.0), bounds=(0.0, 1.0),
-         note="SMOOTHING §1.3: apply sin^2 when the program squares a sine"))
+         note="docs/smoothing.md#sin-cos-exp-exp2: apply sin^2 when the program squares a sine"))
 add(Case("pow(sin(x),2)", "pow(sin(x), 2.0)", ("gaussian",),
          _periodic_smooth(lambda x: math.sin(x) ** 2, lambda m, d: sin_shift(m, d) ** 2),
          lambda x: np.sin(x) ** 2, (-1.0, 0.0, 0.3, 0.7, 2.0), sigmas=(1e-3, 0.3),
          sigmas_full=(1e-3, 0.05, 0.3, 1.0),
-         bounds=(0.0, 1.0), note="SMOOTHING §1.3"))
+         bounds=(0.0, 1.0), note="docs/smoothing.md#sin-cos-exp-exp2"))
 add(Case("exp(x)*exp(x)", "exp(x) * exp(x)", ("gaussian",),
          lambda mu, s: exp_moments(mu, s, 2.0), lambda x: np.exp(x) ** 2,
          (-3.0, 0.0, 0.7, 2.0), sigmas=(1e-3, 0.3), sigmas_full=(1e-3, 0.05, 0.3, 1.0),
          domain=lambda mu, s: 4 * mu + 8 * s * s < 700,
-         note="SMOOTHING §1.4: exp(X)^n is e^(nX)"))
+         note="docs/smoothing.md#sin-cos-exp-exp2: exp(X)^n is e^(nX)"))
 
 
 # ---- fract, floor, ceil, mod -------------------------------------------------------------------------
@@ -180,7 +180,8 @@ INT_MUS = near(0.0, 1.0, -2.0) + (0.5, 0.3, 3.0 - 1e-6, 1e6 + 0.25, -98765.4, 1e
 FRACT_SIGMAS = SIGMAS + (0.05, 0.1249, 0.1251, 0.2499, 0.2501)
 add(Case("fract", "fract(x)", ("gaussian",), fract_ref, fract_np, INT_MUS,
          breaks=(0.0,), bounds=(0.0, 1.0), sigmas=FRACT_SIGMAS))
-# SMOOTHING §1.8's Stein form Var = v (2D - 1) + Var_fract adds two terms of size v, so its
+# The Stein form (docs/smoothing.md#fract-floor-ceil-mod) Var = v (2D - 1) + Var_fract adds two
+# terms of size v, so its
 # absolute error is a few eps * v (e.g. a true Var of 1.5e-23 at mu = 0.5, sigma = 0.05)
 STEIN = dict(extra=lambda mu, s: (0.0, 1e-14 * s * s))
 add(Case("floor", "floor(x)", ("gaussian",), lambda mu, s: floor_moments(mu, s), np.floor,
@@ -227,9 +228,9 @@ for c in (0.0, 1.5):
                  near(c) + (-4.0, 4.0, 5.5, 1e6, -1e6), breaks=(c,)))
 
 
-# ---- atan: 16-node Gauss-Hermite (approximate; SMOOTHING §1.9: <= 4e-10 for sigma <= 0.3) ----------
+# ---- atan: 16-node Gauss-Hermite (approximate; docs/smoothing.md#atan-atan2: <= 4e-10 for sigma <= 0.3)
 ATAN_TOL = Tol(e_atol=5e-10, e_rtol=0.0, v_rtol=1e-8, v_afloor=0.0, v_atol=5e-10,
-               why="SMOOTHING §1.9: 16-node Gauss-Hermite, <= 4e-10 for sigma <= 0.3")
+               why="docs/smoothing.md#atan-atan2: 16-node Gauss-Hermite, <= 4e-10 for sigma <= 0.3")
 add(Case("atan", "atan(x)", ("gaussian",),
          lambda mu, s: gauss_moments(math.atan, mu, s), np.arctan,
          (-50.0, -5.0, -1.0, 0.0, 0.3, 1.0, 2.0, 1e6), sigmas=(1e-6, 0.05, 0.3),
@@ -376,18 +377,18 @@ for kf in KFUNS:
                  breaks=kf.singular, bounds=kf.bounds, domain=_kernel_domain(kf), r=kf.r))
 
 
-# gaussian pow with a constant non-integer or negative exponent: SMOOTHING §1.9 says the
+# gaussian pow with a constant non-integer or negative exponent: docs/smoothing.md#pow says the
 # Gaussian moments do not exist and the box is the rule to use
 _BOXPOW = {kf.op: kf for kf in KFUNS if kf.op.startswith("pow(")}
 for p in (0.5, 2.5, -1.0, -2.0):
     kf = _BOXPOW[f"pow(x,{p:.4g})"]
     add(Case(kf.op, kf.expr, ("gaussian",), kernel_ref(kf, "box"), kf.f, kf.mus,
              sigmas=(1e-3, 0.3), sigmas_full=(1e-3, 0.05, 0.3, 1.0),
-             note="SMOOTHING §1.9: x^p non-integer/negative p: box",
+             note="docs/smoothing.md#pow: x^p non-integer/negative p: box",
              breaks=kf.singular, domain=_kernel_domain(kf), r=kf.r))
 
 
-# ---- the truncated tent (SMOOTHING §3) -------------------------------------------------------------
+# ---- the truncated tent (docs/smoothing.md#truncated) ------------------------------------------
 T1, T2 = 0.25, 0.5
 
 
@@ -426,11 +427,11 @@ TRUNC_SIGMAS = (1e-6, 0.02, 0.06, 0.09, 1.0)
 TRUNC_FULL = TRUNC_SIGMAS + (1e-3, 0.01, 0.04, 0.051, 0.1, 0.102, 0.2, 0.3, 3.0, 1e3)
 add(Case("fract", "fract(x)", ("truncated",), truncated_fract_ref, fract_np, TRUNC_MUS,
          sigmas=TRUNC_SIGMAS, sigmas_full=TRUNC_FULL,
-         note="SMOOTHING §3 truncated tent", bounds=(0.0, 1.0),
+         note="docs/smoothing.md#truncated truncated tent", bounds=(0.0, 1.0),
          breaks=(0.0,)))
 add(Case("mod(x,2.5)", "mod(x, 2.5)", ("truncated",), truncated_mod_ref(2.5),
          lambda x: x - 2.5 * np.floor(x / 2.5), near(0.0, 2.5) + (0.05, 0.25, 1.25, 2.4, 1e6 + 0.25),
-         sigmas=TRUNC_SIGMAS, sigmas_full=TRUNC_FULL, note="SMOOTHING §3 via c fract(x/c)",
+         sigmas=TRUNC_SIGMAS, sigmas_full=TRUNC_FULL, note="docs/smoothing.md#truncated via c fract(x/c)",
          bounds=(0.0, 2.5), breaks=(0.0,)))
 
 
@@ -473,7 +474,7 @@ def run_case(case: Case, rule: str, sigma: float, mus=None) -> list[Point]:
         where = f"{case.expr} [{rule}] mu={mu!r} sigma={sigma!r}"
         saturated = not case.domain(mu, sigma) and (math.isinf(m) or math.isinf(v))
         if saturated and not math.isnan(m) and not math.isnan(v):
-            # past where the moments fit in a double (exp: 2 mu + 2 v > 700), SMOOTHING §1.4
+            # past where the moments fit in a double (exp: 2 mu + 2 v > 700), docs/smoothing.md#sin-cos-exp-exp2
             # allows saturating to inf deliberately; the finite parts must still be right
             bad = [f"{q}: shd {a!r} ref {b!r}" for q, a, b in (("E", m, ref.E), ("Var", v, ref.Var))
                    if math.isfinite(a) and not abs(a - b) <= 1e-9 * abs(b)]

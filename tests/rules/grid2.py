@@ -63,7 +63,7 @@ add(Case2("2a-3b+1", src2("2.0 * a - 3.0 * b + 1.0"), ("gaussian", "exact"),
           _gh(lambda a, b: 2.0 * a - 3.0 * b + 1.0), AB_SIGMAS, AB_MEANS))
 
 
-# ---- division: A * box(1/B) (SMOOTHING §4) ---------------------------------------------------------
+# ---- division: A * box(1/B) (docs/smoothing.md#gaussian) -------------------------------------
 def _box_recip(mb, sb):
     h = min(SQRT3 * sb, 0.5 * abs(mb))
     return kernel_moments(lambda x: 1.0 / x, mb, h, "box")
@@ -82,7 +82,8 @@ add(Case2("a/b", src2("a / b"), ("gaussian", "box", "gaussian:rho=affine"), div_
 
 
 def div_gauss8_ref(m, s):
-    """The Gaussian integral over mu_b +- 8 sigma_b (SMOOTHING §2 / §4's reference)."""
+    """The Gaussian integral over mu_b +- 8 sigma_b (the reference for docs/smoothing.md#gaussian
+    and #box-and-tent)."""
     r = gauss_moments(lambda x: 1.0 / x, m["b"], s["b"], zlo=-8.0, zhi=8.0)
     va = s["a"] ** 2
     return Moments(m["a"] * r.E, m["a"] ** 2 * r.Var + va * r.E2)
@@ -93,7 +94,7 @@ add(Case2("a/b vs Gaussian", src2("a / b"), ("gaussian",), div_gauss8_ref,
           ({"a": 0.5, "b": 4.0}, {"a": 2.0, "b": -4.0}, {"a": -1.0, "b": 10.0},
            {"a": 3.0, "b": 0.5}),
           tol=Tol(e_atol=0.0, e_rtol=5e-4, v_rtol=0.05, v_afloor=0.0,
-                  why="SMOOTHING §4: t = sigma_b/|mu_b| = 0.1: E within 4e-4, Var within 4%"),
+                  why="docs/smoothing.md#gaussian: t = sigma_b/|mu_b| = 0.1: E within 4e-4, Var within 4%"),
           kind="approx", valid=lambda m, s: s["b"] / abs(m["b"]) <= 0.1))
 
 
@@ -156,7 +157,7 @@ add(Case2("not", src2("!(a < 0.0) ? 1.0 : 0.0"), ("gaussian",), _logic_ref("not"
           AB_SIGMAS, LOGIC_MEANS))
 
 
-# ---- select with an independent condition: an exact mixture (SMOOTHING §4) ------------------------------
+# ---- select with an independent condition: an exact mixture (docs/smoothing.md#logic-and-select)
 def select_mix_ref(m, s):
     p = gauss_moments(lambda u: 1.0 if u < 0.3 else 0.0, m["u"], s["u"], (0.3,)).E
     q = gauss_moments(lambda u: 0.0 if u < 0.3 else 1.0, m["u"], s["u"], (0.3,)).E
@@ -173,8 +174,8 @@ add(Case2("select(u<0.3,a,b)", src2("u < 0.3 ? a : b", ("u", "a", "b")), ("gauss
 
 # ---- select with a Gaussian condition (approximate: the rule assumes independence) ----------------------
 def _stein_select(m, s, a_of, b_of, g_of):
-    """SMOOTHING §4's exact rule for select(g > 0, a, b), (a, g) and (b, g) jointly Gaussian,
-    with a, b, g affine in the inputs: a_of etc. give (mean, {input: gradient})."""
+    """The exact rule of docs/smoothing.md#logic-and-select for select(g > 0, a, b), with (a, g)
+    and (b, g) jointly Gaussian, a, b, g affine in the inputs: a_of etc. give (mean, {input: gradient})."""
     (ma, ga), (mb, gb), (mg, gg) = a_of(m), b_of(m), g_of(m)
     cov = lambda x, y: sum(x[k] * y.get(k, 0.0) * s[k] ** 2 for k in x)  # noqa: E731
     va, vb, vg = cov(ga, ga), cov(gb, gb), cov(gg, gg)
@@ -207,14 +208,14 @@ add(Case2("select(a>0.3,a,b)", src2("a > 0.3 ? a : b"), ("gaussian",),
           kind="approx",
           extra=_select_gauss(lambda m: (m["a"], {"a": 1.0}), lambda m: (m["b"], {"b": 1.0}),
                               lambda m: (m["a"] - 0.3, {"a": 1.0})),
-          note="SMOOTHING §4: error = the Stein terms the mixture omits"))
+          note="docs/smoothing.md#gaussian: error = the Stein terms the mixture omits"))
 add(Case2("select(x>0,x,-x)", "float main(float x) { return x > 0.0 ? x : -x; }", ("gaussian",),
           lambda m, s: gauss_moments(abs, m["x"], s["x"], (0.0,)),
           ({"x": 1e-3}, {"x": 0.3}, {"x": 1.0}), ({"x": 0.0}, {"x": 0.2}, {"x": -1.0}, {"x": 3.0}),
           kind="approx",
           extra=_select_gauss(lambda m: (m["x"], {"x": 1.0}), lambda m: (-m["x"], {"x": -1.0}),
                               lambda m: (m["x"], {"x": 1.0})),
-          note="|x| as a select; SMOOTHING §4: error = the Stein terms"))
+          note="|x| as a select; docs/smoothing.md#gaussian: error = the Stein terms"))
 
 
 # ---- atan2 (8x8 Gauss-Hermite, approximate) ------------------------------------------------------------
@@ -232,7 +233,7 @@ add(Case2("atan2(a,b)", src2("atan(a, b)"), ("gaussian", "gaussian:rho=affine"),
           ({"a": 1.0, "b": 2.0}, {"a": 0.5, "b": -3.0}, {"a": -2.0, "b": 0.1}, {"a": 3.0, "b": 3.0},
            {"a": -4.0, "b": -1.0}, {"a": 3.0, "b": -5.0}),
           tol=Tol(e_atol=5e-10, e_rtol=0.0, v_rtol=1e-8, v_afloor=0.0, v_atol=5e-10,
-                  why="Gauss-Hermite like atan (SMOOTHING §1.9): <= ~4e-10, sigma <= 0.3, "
+                  why="Gauss-Hermite like atan (docs/smoothing.md#atan-atan2): <= ~4e-10, sigma <= 0.3, "
                       "footprint away from the origin and the branch cut"),
           kind="approx", valid=_atan2_valid))
 
@@ -250,7 +251,7 @@ def mod_ab_ref(m, s):
 
 
 MOD_TOL = Tol(e_atol=0.0, e_rtol=0.03, v_rtol=0.0, v_afloor=0.09,
-              why="SMOOTHING §4: the linearised-ratio rule, measured within 2.2% (of E2) for "
+              why="docs/smoothing.md#gaussian: the linearised-ratio rule, measured within 2.2% (of E2) for "
                   "sigma_b/|mu_b| <= 0.033, |mu_a/mu_b| <= 10; 3% of scale on E, 9% of scale^2 "
                   "on Var (= dE2 + 2|E| dE)")
 add(Case2("mod(a,b)", src2("mod(a, b)"), ("gaussian",), mod_ab_ref,
@@ -262,7 +263,7 @@ add(Case2("mod(a,b)", src2("mod(a, b)"), ("gaussian",), mod_ab_ref,
 
 # ---- clamp with random bounds (approximate: Clark max, then min as if Gaussian) ----------------------------
 CLAMP_TOL = Tol(e_atol=0.0, e_rtol=0.06, v_rtol=0.0, v_afloor=0.3,
-                why="Clark's max then min re-Gaussianises the max (SMOOTHING §4: 'applied "
+                why="Clark's max then min re-Gaussianises the max (docs/smoothing.md#min-and-max: 'applied "
                     "pairwise, re-Gaussianises at each step'). No bound is documented; this is "
                     "a regression guard at the measured worst x 1.3 (4.6% of scale on E, 22.5% "
                     "of scale^2 on Var, at sigma_x = 1 spanning the whole clamp interval)")

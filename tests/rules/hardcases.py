@@ -314,7 +314,7 @@ def _fract_truth(period: float | None = None):
                                  else fract(x), mu, 0.0, ld=False)
         if period is None and not _double_defined(lambda x: fmod_floored(x, np.float64(per)), mu, s):
             return UNDEFINED  # x / c overflows in the window (a denormal divisor)
-        if abs(mu / per) >= BIG:  # the fract family is 0 there (SMOOTHING.md §1.8)
+        if abs(mu / per) >= BIG:  # the fract family is 0 there (docs/smoothing.md#fract-floor-ceil-mod)
             return GLRef(0.0, 0.0, 0.0, 0.0, 0.0, True)
         return gl_periodic_1d(fn, per, mu, s, (0.0,))
     return truth

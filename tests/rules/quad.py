@@ -386,7 +386,8 @@ def check(mean, var, ref, tol=EXACT, where="", extra=(0.0, 0.0)):
 def input_conditioning(ref_fn, mu, sigma):
     """(2 ulp(mu) |dE/dmu|, 2 ulp(mu) |dVar/dmu|): what rounding mu by one ulp (as any rule
     must, e.g. forming mu/c) can change. Central differences of the reference, step sigma/64;
-    only computed where ulp(mu)/sigma is large enough to matter (SMOOTHING §10, large |mu|)."""
+    only computed where ulp(mu)/sigma is large enough to matter (large |mu|:
+    docs/smoothing.md#numerical-hazards-and-how-the-rules-avoid-them)."""
     u = math.ulp(mu) if mu != 0 else 0.0
     if u / sigma <= 1e-11:
         return 0.0, 0.0

@@ -1,4 +1,4 @@
-"""The `exact` rule (SMOOTHING §7): E = f(mu), Var by the delta method f'(mu)^2 v, whose error
+"""The `exact` rule (docs/smoothing.md#exact): E = f(mu), Var by the delta method f'(mu)^2 v, whose error
 against the true Gaussian variance is O(v^2); sigma -> 0; binary ops and whole programs (the
 node-by-node rule with affine rho equals the gradient form). Exactness on affine programs is
 in test_rules_accuracy (the affine cases list `exact`)."""
@@ -33,7 +33,7 @@ def test_delta_variance_error_is_order_v2(expr):
 
 
 def test_delta_relative_error_falls_100x_per_decade():
-    """SMOOTHING §7: 'The relative error falls by 100x per decade of sigma' (sin, mu = 2)."""
+    """docs/smoothing.md#exact: 'The relative error falls by 100x per decade of sigma' (sin, mu = 2)."""
     rel = []
     for s in (1e-2, 1e-3):
         _, v = shd1("sin(x)", "exact", s, [2.0])
@@ -90,7 +90,7 @@ def test_same_node_is_rho_one(rule):
 
 @pytest.mark.parametrize("rule", ["exact", "exact:rho=affine"])
 def test_node_by_node_equals_gradient_form(rule):
-    """SMOOTHING §7: with the affine rho, exact per node == grad f^T Sigma grad f. The exact
+    """docs/smoothing.md#exact: with the affine rho, exact per node == grad f^T Sigma grad f. The exact
     rule's rho parameter lists affine first, i.e. as its default (lang/rules/exact.py: 'affine
     by default, so a chain of exact nodes propagates sigma exactly like the Jacobian')."""
     src = "float main(float x, float y, float z) { return sin(x * y) + x / y - exp(0.3 * z) * y; }"

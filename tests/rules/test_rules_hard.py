@@ -77,7 +77,8 @@ def test_scenario(op, rule, note, mus, sigmas):
 @pytest.mark.parametrize("mu,sigma", NEAR_OVERFLOW)
 def test_exp_near_overflow(mu, sigma):
     """2 mu + 2 v just below and just above 709: E and Var accurate while finite, and inf
-    (never NaN) once they pass the double range (SMOOTHING §1.4, §10)."""
+    (never NaN) once they pass the double range (docs/smoothing.md#sin-cos-exp-exp2,
+    #numerical-hazards-and-how-the-rules-avoid-them)."""
     m, v = shd1("exp(x)", "gaussian", sigma, [mu])
     ref = exp_moments(mu, sigma)
     for got, want, name in ((m[0], ref.E, "E"), (v[0], ref.Var, "Var")):
@@ -103,8 +104,8 @@ def test_exp_underflow_var_not_nan(expr, rule, mu, sigma):
 @pytest.mark.parametrize("expr", ["x * x", "exp(x) * exp(x)", "sin(x) * sin(x)"])
 def test_square_at_zero_sigma_not_nan(expr):
     """x * x (same node) at sigma -> 0 must be (mu^2, 0) even where mu^2 overflows: the mul
-    rule is unguarded, so 4 mu^2 v + 2 v^2 is inf * 0 = NaN there (SMOOTHING §0: a real
-    sigma = 0 branch, no 0 * inf)."""
+    rule is unguarded, so 4 mu^2 v + 2 v^2 is inf * 0 = NaN there
+    (docs/smoothing.md#what-every-rule-shares: a real sigma = 0 branch, no 0 * inf)."""
     mus = {"x * x": [1e155, 3.0], "exp(x) * exp(x)": [355.0, 1.0], "sin(x) * sin(x)": [0.3, 1.0]}[expr]
     for s in (1e-200, 0.0):
         if s == 0.0:

@@ -1,4 +1,4 @@
-"""The Monte-Carlo rule mc(n) (SMOOTHING §8): unbiased mean with error sd sigma_Y/sqrt(n),
+"""The Monte-Carlo rule mc(n) (docs/smoothing.md#mcn): unbiased mean with error sd sigma_Y/sqrt(n),
 E[Var estimate] = (n-1)/n sigma_Y^2, for every op; deterministic. The normals are a hash of
 the point index, so R points with the same mean are R independent replicates."""
 import math
@@ -79,7 +79,7 @@ def test_every_op_unbiased(expr, mu, sigma):
 
 
 def test_group_of_nodes_two_inputs():
-    """A whole program under mc(16): one group, inputs independent (SMOOTHING §8)."""
+    """A whole program under mc(16): one group, inputs independent (docs/smoothing.md#mcn)."""
     src = "float main(float x, float y) { return sin(x * y) + x; }"
     n, r = 16, 3000
     sx, sy, mx, my = 0.4, 0.3, 0.5, 1.5

@@ -1,5 +1,6 @@
-"""Program-level claims of SMOOTHING §5-§6: the Dorn baseline's exactness class, its sigma
-table and its known weakness, and the adaptive Gaussian rule's exact classes."""
+"""Program-level claims of docs/smoothing.md#dorn and #correlation-rhozeroaffinesampled: the Dorn
+baseline's exactness class, its sigma table and its known weakness, and the adaptive Gaussian
+rule's exact classes."""
 import math
 
 import numpy as np
@@ -8,7 +9,7 @@ import pytest
 from quad import gauss_moments, shd1, shd_moments
 
 XYZ = "float main(float x, float y, float z) { %s }"
-# (means, sigmas) of x, y, z; the first is SMOOTHING Appendix A's worst case
+# (means, sigmas) of x, y, z; the first is the worst case of the rules' verification table
 XYZ_POINTS = [((2.0, 0.5, -1.0), (1.0, 2.0, 0.01)), ((0.0, 0.0, 0.0), (1e-3, 3.0, 1.0)),
               ((-1.3, 4.0, 0.2), (0.3, 0.05, 0.5)), ((10.0, -2.0, 3.0), (1e-6, 1e-6, 1e-6))]
 
@@ -34,7 +35,7 @@ DORN_CLASS = ["float a = 2.0 * x; return (a * a + cos(y)) * (z * z);",
 @pytest.mark.parametrize("body", DORN_CLASS)
 @pytest.mark.parametrize("rule", ["dorn", "gaussian", "gaussian:rho=affine"])
 def test_exact_class_mean(rule, body, point):
-    """SMOOTHING §6: the Dorn mean is exact for linear combinations and separable products of
+    """docs/smoothing.md#dorn: the Dorn mean is exact for linear combinations and separable products of
     f(ax + b) with tabled f: ((2x)^2 + cos y) z^2 (verified to 1e-14 there)."""
     e, _ = _run(body, rule, point)
     want = _e_gauss(point)
@@ -44,7 +45,7 @@ def test_exact_class_mean(rule, body, point):
 @pytest.mark.parametrize("point", XYZ_POINTS)
 @pytest.mark.parametrize("rule", ["gaussian", "gaussian:rho=affine"])
 def test_gaussian_exact_class_mean(rule, point):
-    """SMOOTHING Appendix A 'f.Gaussian mean, ((2x+y)^2+cos(y-2x)) z^2 (exact class)': the
+    """The verification table's 'f.Gaussian mean, ((2x+y)^2+cos(y-2x)) z^2 (exact class)': the
     mean is exact with either rho (2x + y and y - 2x are exactly Gaussian; z is independent
     of the rest, so the product's mean has no covariance term)."""
     (mx, my, mz), (sx, sy, sz) = point
@@ -59,7 +60,7 @@ AFFINE_BODY = "float a = 2.0 * x + y; float b = y - 2.0 * x + z; return 3.0 * a 
 
 @pytest.mark.parametrize("point", XYZ_POINTS)
 def test_gaussian_affine_program_var_exact_with_affine_rho(point):
-    """SMOOTHING Appendix A 'f.Gaussian var of affine program, rho affine (exact)'."""
+    """The verification table's 'f.Gaussian var of affine program, rho affine (exact)'."""
     (mx, my, mz), (sx, sy, sz) = point
     e, v = _run(AFFINE_BODY, "gaussian:rho=affine", point)
     want = 64 * sx * sx + 4 * sy * sy + sz * sz
@@ -81,7 +82,7 @@ def test_gaussian_affine_program_rho_zero_is_the_independent_sum():
 @pytest.mark.parametrize("sigma", [1e-6, 0.5, 30.0])
 def test_same_node_x_minus_x(sigma):
     """Var(x - x) = 0 and Var(x + x) = 4 v under the Gaussian rule (rho = 1 for the same
-    node); Dorn gives Var(x - x) = (2 sigma)^2, the paper's known weakness (SMOOTHING §6)."""
+    node); Dorn gives Var(x - x) = (2 sigma)^2, the paper's known weakness (docs/smoothing.md#dorn)."""
     def run(expr, rule):
         m, v = shd1(expr, rule, sigma, [0.3, -7.0])
         return m, v
@@ -107,7 +108,7 @@ XY = "float main(float x, float y) { return %s; }"
     ("clamp(x, 0.0, y)", 0.5), ("smoothstep(0.0, 1.0, x)", 0.3), ("x * x", 0.09),
 ])
 def test_dorn_sigma_table(expr, sigma):
-    """SMOOTHING §6's sigma table, including the YB18 fix (constant factors scale sigma) and
+    """docs/smoothing.md#dorn's sigma table, including the YB18 fix (constant factors scale sigma) and
     the averaging of only the non-zero input sigmas (x^2 keeps sigma_x, not sigma_x / 2)."""
     _, v = shd_moments(XY % expr, "dorn", S_DORN, {"x": [0.4, 1.7], "y": [2.0, -1.5]})
     np.testing.assert_allclose(v, sigma * sigma, rtol=1e-14)
@@ -124,7 +125,7 @@ def test_dorn_mean_is_the_gaussian_table_mean(expr, mean):
 
 
 def test_figure3_sin_x2():
-    """SMOOTHING §6: on sin(x^2) at sigma = 0.25 Dorn is off by ~0.31 and the adaptive
+    """docs/smoothing.md#dorn: on sin(x^2) at sigma = 0.25 Dorn is off by ~0.31 and the adaptive
     Gaussian rule by 0.044 (worst over mu in [-3, 3]). Documented degradation, asserted
     loosely: Gaussian <= 0.05, Dorn >= 0.2."""
     mus = np.linspace(-3.0, 3.0, 13)
@@ -152,7 +153,7 @@ def _phi_cdf(z):
 def test_comparison_of_a_smoothed_value(expr, moments, c, mu, sigma):
     """A comparison whose operand is itself smoothed (not an input): the Gaussian rule models
     the operand as N(E, Var) with its exact moments, so P(A < c) = Phi((c - E)/sd(A))
-    (SMOOTHING §4, comparisons; theta = sd of A since c is constant)."""
+    (docs/smoothing.md#abs-sign-step-and-comparisons; theta = sd of A since c is constant)."""
     e, v = moments(mu, sigma)
     p = _phi_cdf((c - e) / math.sqrt(v))
     m, var = shd1(expr, "gaussian", sigma, [mu])

@@ -109,7 +109,7 @@ def record_rows(records, suffix=""):
 
 
 def program_rows():
-    """Dorn / Gaussian program-level claims (SMOOTHING §6; test_rules_programs.py)."""
+    """Dorn / Gaussian program-level claims (docs/smoothing.md#dorn; test_rules_programs.py)."""
     import test_rules_programs as tp
 
     rows = []
