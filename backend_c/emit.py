@@ -1,6 +1,6 @@
 """emit: a DAG (plain or smoothed) → one deterministic C translation unit.
 
-The entry point, the same for every program (see ENTRY_DOC):
+The entry point, the same for every program:
 
     int shd_eval(int64_t n, const double *varying, const double *uniform, double *out,
                  int64_t point0, int threads);
@@ -30,7 +30,6 @@ _COST = {**{op: 8 for op in ("sin", "cos", "tan", "asin", "acos", "atan", "atan2
                              "sqrt", "inversesqrt", "mod")},
          **{op: 200 for op in ("gabor", "gabor_du", "gabor_dv", "gabor_filtered")}, "mc": 1000}
 ABI_VERSION = 1
-ENTRY_DOC = __doc__
 
 
 @dataclass(frozen=True)

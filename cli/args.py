@@ -91,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("emit-c", help="write the C translation unit of a (smoothed) program",
                        description="Emit the C code of FILE's entry function, smoothed if "
                        "--sigma gives a random input (with --rule, default gaussian, or "
-                       "--schedule). The entry point is documented at the top of the file.")
+                       "--schedule). The entry point it exports: docs/backend_c.md#the-generated-file.")
     c.add_argument("file", metavar="FILE.shd")
     c.add_argument("-o", "--output", required=True, metavar="OUT.c",
                    help="C file to write (written atomically)")
@@ -134,7 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("render", help="render an image of a shader in a scene (or a pixel shader)",
                        description="Render FILE. With --scene, FILE is a shader defining "
-                       "'shade' (see README: scenes), bound to a geometry and a parallax "
+                       "'shade' (docs/scenes.md#shaders-in-a-scene), bound to a geometry and a parallax "
                        "mapping; without it, FILE's entry takes 'float x, float y' (pixel "
                        "centres, y downward) and optionally 'float t'. By default the plain "
                        "program is rendered (one sample per pixel); --rule/--schedule render "
