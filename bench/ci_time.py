@@ -32,7 +32,8 @@ from shd_lang.fileio import atomic_write  # noqa: E402
 from shd_tuner.machine import cpu_model  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-SUMMARY = re.compile(r"^=*\s*(?P<passed>\d+) passed(?P<rest>[^=]*) in (?P<secs>[\d.]+)s", re.M)
+SUMMARY = re.compile(r"^=*\s*(?P<rest>(?:\d+ \w+, )*(?P<passed>\d+) passed[^=\n]*?) in "
+                     r"(?P<secs>[\d.]+)s", re.M)
 DURATION = re.compile(r"^(?P<secs>[\d.]+)s (?P<when>call|setup|teardown)\s+(?P<test>\S+)$", re.M)
 
 
@@ -88,7 +89,7 @@ def report(runs: list[dict], args, started: str) -> str:
              "`CI=true bash .ci/run` (make installs `.venv`, then runs the tests). Runs are "
              "interleaved by commit; `loop` is the time of a fixed Python loop just before the run "
              "(lower is a faster machine at that moment).", "",
-             "| run | commit | exit | wall | install | tests (pytest) | tests | other | loop |",
+             "| run | commit | exit | wall | install | pytest | tests passed | pytest's summary | loop |",
              "|---:|---|---:|---:|---:|---:|---:|---|---:|"]
     for i, r in enumerate(runs, 1):
         lines.append(f"| {i} | {r['commit']} | {r['exit']} | {r['wall_s']:.0f} s | "

@@ -123,9 +123,15 @@ def test_a_terminated_tune_leaves_no_processes_and_resumes(tmp_path, how):
     import time
 
     out = tmp_path / "killed"
-    args = [*tiny(repeats=1), "--no-dorn"]  # killed in generation 2
-    cmd = [sys.executable, "-m", "shd_cli", "tune", CHECKER, "--scene", "plane", *args,
-           "-o", str(out)]
+    # 20 generations, so the tune cannot finish before the signal (it is sent in generation
+    # 2); generations are not part of a tune's identity, so the resume below can stop at 1
+    args = [*tiny(generations=20, repeats=1), "--no-dorn"]
+    # a shell starts background jobs with SIGINT ignored and Python keeps it so (as a program
+    # should); a terminal's Ctrl-C reaches a foreground tune, so give it the default action
+    interactive = ("import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+                   "os.execv(sys.executable, [sys.executable, *sys.argv[1:]])")
+    cmd = [sys.executable, "-c", interactive, "-m", "shd_cli", "tune", CHECKER,
+           "--scene", "plane", *args, "-o", str(out)]
     proc = subprocess.Popen(cmd, start_new_session=True, stderr=subprocess.PIPE, text=True)
     archive = out / "archive.jsonl"
     deadline = time.monotonic() + 120
