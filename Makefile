@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed-stamp
 
 .PHONY: run test test-all clean
 
-EXTRAS := images,test,plot,dask,repl,denoise
+EXTRAS := images,test,plot,dask,repl,denoise,qmc
 
 # uv downloads in parallel and compiles the bytecode on every core: 24 s from an empty cache
 # on a 2-core machine, where pip took 47 s. If uv cannot be installed, pip does the job.

@@ -15,9 +15,11 @@ statements back to .shd lines.
 """
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 
+from shd_lang import patterns
 from shd_lang.dag import Dag, Node, NodeId
 from shd_lang.ops import OPS
 from shd_lang.rng import stream_key
@@ -65,13 +67,13 @@ class _Emitter:
         self.var_slot = {key: k for k, key in enumerate(layout.varying)}
         self.uni_slot = {key: k for k, key in enumerate(layout.uniform)}
         self.last_line: dict[int, tuple] = {}  # per output section
+        self.tables: dict[str, str] = {}  # sample patterns' constant tables, by name
 
-    def name(self, nid: NodeId, prefix: str = "n", index=None) -> str:
-        index = index or self.index
-        node = (self.dag if index is self.index else self._body).nodes[nid]
+    def name(self, nid: NodeId) -> str:
+        node = self.dag.nodes[nid]
         if node.op == "const":
             return literal(node.value)
-        return f"{prefix}{index[nid]}"
+        return f"n{self.index[nid]}"
 
     def line_directive(self, nid: NodeId, spans, section: list) -> list[str]:
         span = spans.get(nid)
@@ -173,7 +175,10 @@ class _Emitter:
             out += [f"{indent}  {v} = {b};", f"{indent}}}"]
             self.last_line[id(self._body_section)] = None
 
-    def emit(self) -> str:
+    def point_code(self) -> tuple[list[str], list[str]]:
+        """(the statements computed once, before the loop; the loop body's statements): the
+        nodes that vary go in the body, with lazy branches where a select's sides hold
+        enough work."""
         dag = self.dag
         moving = self.varying_nodes()
         hoisted, body = [], []
@@ -201,6 +206,11 @@ class _Emitter:
         declared = sorted(self._declared, key=self.index.__getitem__)
         body[:0] = ["double " + ", ".join(self.name(x) for x in declared[k:k + 16]) + ";"
                     for k in range(0, len(declared), 16)]  # one splice: inserts were quadratic
+        return hoisted, body
+
+    def emit(self) -> str:
+        dag = self.dag
+        hoisted, body = self.point_code()
         out_lines = [f"    out[(int64_t){k} * n + i] = {self.name(o)};"
                      for k, o in enumerate(dag.outputs)]
         lines = [
@@ -217,6 +227,7 @@ class _Emitter:
             "int threads) {",
             "  (void)varying; (void)uniform; (void)point0;",
         ]
+        lines[-3:-3] = [t + "\n" for t in self.tables.values()]  # before the entry point
         lines += ["  " + h for h in hoisted]
         lines += [
             "  #pragma omp parallel for num_threads(threads > 0 ? threads : 1) schedule(static)",
@@ -248,16 +259,15 @@ class _Emitter:
         return [f"const double {v} = {self.expr(node, args)};"]
 
     def mc_block(self, nid: NodeId, node: Node) -> list[str]:
-        key, samples, seed, flags = node.attrs
+        key, samples, seed, flags, pattern = node.attrs
         body = self.dag.regions[key]
         g = self.name(nid)
-        self._body = body
-        bindex = {b: k for k, b in enumerate(body.nodes)}
-        prefix = f"{g}_b"
         point = self.name(node.args[-1])
         lines = []
         for k in range(len(body.outputs)):  # sums about the first sample c (shd_lang.interp.mc_moments)
             lines.append(f"double {g}_sum{k} = 0.0, {g}_sq{k} = 0.0, {g}_c{k} = 0.0;")
+        random = [j for j, flag in enumerate(flags) if flag == "r"]
+        z = self.pattern_draws(g, node, point, random, lines)
         sampled = []
         k = 0
         for j, flag in enumerate(flags):
@@ -265,27 +275,21 @@ class _Emitter:
             if flag == "r":
                 sd = f"{g}_sd{j}"
                 lines.append(f"const double {sd} = sqrt(shd_max({self.name(node.args[k + 1])}, 0.0));")
-                stream = stream_key(key, j, seed)
-                sampled.append(f"  const double {g}_in{j} = {mean} + {sd} * shd_normal("
-                               f"UINT64_C({stream}), (uint64_t){point}, (uint64_t)s, "
-                               f"(uint64_t){samples});")
+                sampled.append(f"  const double {g}_in{j} = {mean} + {sd} * {z[j]};")
                 k += 2
             else:
                 lines.append(f"const double {g}_in{j} = {mean};")
                 k += 1
+        inner = _BodyEmitter(body, g, self.lazy, self.tables)
+        once, per_sample = inner.point_code()  # what only deterministic inputs feed: once
+        lines += once
         lines.append(f"for (int64_t s = 0; s < {samples}; ++s) {{")
+        if pattern != "random" and random:
+            lines.append(f"  const double *{g}_z = {g}_t + s * {len(random)};")
         lines += sampled
-        for bid, bnode in body.nodes.items():
-            if bnode.op == "const":
-                continue
-            name = f"{prefix}{bindex[bid]}"
-            if bnode.op == "input":
-                lines.append(f"  const double {name} = {g}_in{bnode.attrs[1]};")
-                continue
-            args = [self.name(a, prefix, bindex) for a in bnode.args]
-            lines.append(f"  const double {name} = {self.expr(bnode, args)};")
+        lines += ["  " + ln for ln in per_sample]
         for k, o in enumerate(body.outputs):
-            val = self.name(o, prefix, bindex)
+            val = inner.name(o)
             lines.append(f"  if (s == 0) {g}_c{k} = isfinite({val}) ? {val} : 0.0;")
             lines.append(f"  {{ const double d = {val} - {g}_c{k}; {g}_sum{k} += d; {g}_sq{k} += d * d; }}")
         lines.append("}")
@@ -295,6 +299,85 @@ class _Emitter:
             lines.append(f"const double {g}_var{k} = shd_mc_var({g}_sq{k} / {samples}.0 - "
                          f"{g}_md{k} * {g}_md{k}, {g}_mean{k});")
         return lines
+
+
+    def pattern_draws(self, g: str, node: Node, point: str, random: list[int],
+                      lines: list[str]) -> dict[int, str]:
+        """The standard normal of each random input j at sample s, as a C expression; the
+        per-point decorrelation (one hash, table loads) goes into `lines`, before the sample
+        loop. The same numbers as shd_lang.patterns.draws."""
+        key, samples, seed, _, pattern = node.attrs
+        if pattern == "random":
+            return {j: f"shd_normal(UINT64_C({stream_key(key, j, seed)}), (uint64_t){point}, "
+                       f"(uint64_t)s, (uint64_t){samples})" for j in random}
+        if not random:
+            return {}
+        lanes = len(random)
+        stream, tseed = patterns.group_streams(key, seed)
+        table = patterns.table(pattern, samples, lanes, tseed)
+        name = self.table(table)
+        lines.append(f"const uint64_t {g}_h = shd_mix64((uint64_t){point} ^ UINT64_C({stream}));")
+        lines.append(f"const double *{g}_t = {name} + (int64_t)({g}_h & UINT64_C("
+                     f"{table.shape[0] - 1})) * {samples * lanes};")
+        if lanes >= 2:
+            rot = self.table(patterns.rotations(tseed))
+            lines.append(f"const double *{g}_r = {rot} + (int64_t)(({g}_h >> 5) & UINT64_C("
+                         f"{patterns.ROTATIONS - 1})) * 2;")
+            lines.append(f"const double {g}_cos = {g}_r[0], {g}_sin = {g}_r[1];")
+        if lanes % 2:
+            lines.append(f"const double {g}_sign = ({g}_h & UINT64_C(16)) ? -1.0 : 1.0;")
+        z = {}
+        for m in range(0, lanes - 1, 2):
+            a, b = f"{g}_z[{m}]", f"{g}_z[{m + 1}]"
+            z[random[m]] = f"({g}_cos * {a} - {g}_sin * {b})"
+            z[random[m + 1]] = f"({g}_sin * {a} + {g}_cos * {b})"
+        if lanes % 2:
+            z[random[-1]] = f"({g}_sign * {g}_z[{lanes - 1}])"
+        return z
+
+    def table(self, values) -> str:
+        """A file-scope constant table of `values`, named by its content (so units joined
+        into one library share one copy)."""
+        flat = values.ravel()
+        name = "shd_pattern_" + hashlib.blake2b(flat.tobytes(), digest_size=8).hexdigest()
+        if name not in self.tables:
+            rows = [", ".join(literal(float(x)) for x in flat[k:k + 4])
+                    for k in range(0, len(flat), 4)]
+            self.tables[name] = "\n".join(
+                [f"#ifndef {name.upper()}", f"#define {name.upper()}",
+                 f"static const double {name}[{len(flat)}] = {{"]
+                + ["  " + r + "," for r in rows] + ["};", "#endif"])
+        return name
+
+
+class _BodyEmitter(_Emitter):
+    """A Monte-Carlo group's body as the statements of one sample, emitted like a program's
+    point loop (lazy branches included), so a sample costs what one run of the plain program
+    costs. Inputs read the group's `G_inJ`; nodes fed only by deterministic inputs are
+    computed once per point, before the sample loop."""
+
+    def __init__(self, body: Dag, group: str, lazy: bool, tables: dict[str, str]):
+        super().__init__(body, Layout((), (), len(body.outputs)), lazy)
+        self.group = group
+        self.tables = tables  # the program's: the body emits none, but shares the one dict
+
+    def name(self, nid: NodeId) -> str:
+        node = self.dag.nodes[nid]
+        if node.op == "const":
+            return literal(node.value)
+        return f"{self.group}_b{self.index[nid]}"
+
+    def varying_nodes(self) -> set[NodeId]:
+        out = set()
+        for nid, node in self.dag.nodes.items():
+            if (node.op == "input" and node.attrs[0] == "#in") or any(a in out for a in node.args):
+                out.add(nid)
+        return out
+
+    def statement(self, nid: NodeId, node: Node) -> list[str]:
+        if node.op == "input":
+            return [f"const double {self.name(nid)} = {self.group}_in{node.attrs[1]};"]
+        return super().statement(nid, node)
 
 
 def _fix_line_directives(lines: list[str]) -> list[str]:

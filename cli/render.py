@@ -1,6 +1,7 @@
 """`shd render` and `shd compare`."""
 from __future__ import annotations
 
+import importlib.util
 import sys
 from pathlib import Path
 
@@ -91,6 +92,8 @@ def cmd_render(args) -> int:
         raise UsageError("--supersample needs 1 to 4096 samples")
     if args.samples < 1:
         raise UsageError("--samples must be positive")
+    if args.ss_pattern == "sobol" and importlib.util.find_spec("scipy") is None:
+        raise UsageError("--ss-pattern sobol needs scipy: pip install 'shd-smooth[qmc]'")
     if args.threads < 1:
         raise UsageError("--threads must be positive")
     denoiser = denoise_args.settings(args.denoise, args.denoise_coarse, args.denoise_levels,
@@ -114,16 +117,20 @@ def cmd_render(args) -> int:
     frame = Frame(width, height, args.time, args.camera_path)
     what = "plain"
     if args.ground_truth:
-        image, seconds, cached = ground_truth(dag, frame, args.samples, args.backend, args.threads)
-        what = f"ground truth, {args.samples} samples" + (" (cached)" if cached else "")
+        t = ground_truth(dag, frame, args.samples, args.backend, args.threads)
+        image, seconds = t.image, t.seconds
+        what = (f"ground truth, 2 x {args.samples} samples, its own RMSE {t.own_rmse:.2g}"
+                + (" (cached)" if t.cached else ""))
     else:
         program = dag
         schedule = schedule_from_args(args)
         if schedule is not None:
-            program, what = smoothed_program(dag, schedule), f"smoothed: {args.rule or args.schedule}"
+            program = smoothed_program(dag, schedule, args.ss_pattern)
+            what = f"smoothed: {args.rule or args.schedule}"
         elif args.supersample:
-            program = supersampled_program(dag, args.supersample, stream_seed(STREAM_SS, frame))
-            what = f"supersampled, {args.supersample} samples"
+            program = supersampled_program(dag, args.supersample, stream_seed(STREAM_SS, frame),
+                                           args.ss_pattern)
+            what = f"supersampled, {args.supersample} samples, {args.ss_pattern} pattern"
         result = render(program, frame, args.backend, args.threads)
         image, seconds = result.image, result.seconds
         if args.debug_nan:

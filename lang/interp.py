@@ -13,7 +13,7 @@ import numpy as np
 from .dag import Dag
 from .diagnostics import InputError
 from .ops import OPS
-from .rng import normals, stream_key
+from .patterns import draws
 
 
 def bind_inputs(dag: Dag, inputs: Mapping[str, object], n: int | None = None) -> tuple[dict, int]:
@@ -75,16 +75,18 @@ def run_nodes(dag: Dag, bound: dict, n: int) -> dict[str, object]:
 def mc_bindings(dag: Dag, node, args: list) -> tuple[Dag, dict, int]:
     """A Monte-Carlo group's body, its inputs bound to `samples` draws per point (point-major:
     sample s of point i is entry i * samples + s), and `samples`."""
-    key, samples, seed, flags = node.attrs
+    key, samples, seed, flags, pattern = node.attrs
     points = args[-1]
+    z = draws(pattern, key, seed, points, samples,
+              tuple(j for j, f in enumerate(flags) if f == "r"))
     bound = {}
-    k = 0
+    k = lane = 0
     for j, flag in enumerate(flags):
         mean = args[k]
         if flag == "r":
             var = args[k + 1]
-            z = normals(stream_key(key, j, seed), points, samples)
-            x = mean[:, None] + np.sqrt(np.maximum(var, 0.0))[:, None] * z
+            x = mean[:, None] + np.sqrt(np.maximum(var, 0.0))[:, None] * z[:, :, lane]
+            lane += 1
             bound[("#in", j)] = x.ravel()
             k += 2
         else:

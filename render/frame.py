@@ -3,7 +3,8 @@
 A scene program is `main(x, y, t, path)`; x, y are per-pixel, t and path per-frame uniforms.
 Modes: the plain program (one sample at the pixel centre), a smoothed program under a
 schedule, N-sample Gaussian supersampling (sigma 0.5 px, the program run entirely as one
-Monte-Carlo group), and the ground truth (the same with many samples, on its own stream).
+Monte-Carlo group drawing from a sample pattern), and the ground truth (the same with many
+samples, on its own streams).
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from shd_lang import patterns
 from shd_lang.dag import Dag
 from shd_lang.rules.lower import LowerConfig, lower
 from shd_lang.rules.schedule import RuleChoice, Schedule
@@ -45,14 +47,18 @@ def sigmas_of(dag: Dag) -> dict[str, float]:
     return {name: PIXEL_SIGMA for name in RANDOM_INPUTS if any(d.name == name for d in dag.inputs)}
 
 
-def smoothed_program(dag: Dag, schedule: Schedule) -> Dag:
-    return lower(dag, schedule, sigmas_of(dag), LowerConfig(want_variance=False)).dag
+def smoothed_program(dag: Dag, schedule: Schedule, pattern: str = patterns.DEFAULT) -> Dag:
+    """`dag` under `schedule`; its Monte-Carlo groups (mc:N) draw from `pattern`."""
+    cfg = LowerConfig(want_variance=False, pattern=pattern)
+    return lower(dag, schedule, sigmas_of(dag), cfg).dag
 
 
-def supersampled_program(dag: Dag, samples: int, seed: int) -> Dag:
-    """The whole program as one Monte-Carlo group of `samples` Gaussian jitters."""
+def supersampled_program(dag: Dag, samples: int, seed: int,
+                         pattern: str = patterns.DEFAULT) -> Dag:
+    """The whole program as one Monte-Carlo group: the mean of f over `samples` Gaussian
+    jitters of the pixel centre, drawn from `pattern` (lang/patterns.py)."""
     choice = RuleChoice("mc", (("n", str(samples)),))
-    cfg = LowerConfig(want_variance=False, seed=seed, any_mc_size=True)
+    cfg = LowerConfig(want_variance=False, seed=seed, any_mc_size=True, pattern=pattern)
     return lower(dag, Schedule(choice), sigmas_of(dag), cfg).dag
 
 

@@ -18,6 +18,7 @@ from typing import Mapping
 
 import numpy as np
 
+from .. import patterns
 from ..dag import Dag, DagBuilder, Node, NodeId
 from ..diagnostics import CompileError, Diagnostic, InternalError, Note
 from ..frag import F, add, fmax, mul, sqrt, where
@@ -42,6 +43,7 @@ class LowerConfig:
     # schedules of one program and estimates once: sampled.estimate_correlations).
     rho_table: Mapping[tuple, float] | None = None
     seed: int = 0  # Monte-Carlo streams: different seeds give independent samples
+    pattern: str = patterns.DEFAULT  # how Monte-Carlo groups draw (lang/patterns.py)
     any_mc_size: bool = False  # allow mc:N for any N >= 1 (ground truth, supersampling)
 
 
@@ -280,7 +282,8 @@ class Lowerer:
                 args.append(st.var.id)
         args.append(b.input("#point", 0))
         self.regions[key] = body
-        gnode = b._intern(Node("mc", tuple(args), "g", (key, n, self.config.seed, flags)), None)
+        attrs = (key, n, self.config.seed, flags, self.config.pattern)
+        gnode = b._intern(Node("mc", tuple(args), "g", attrs), None)
         for k, nid in enumerate(needed):
             mean = b._intern(Node("mc_mean", (gnode,), "f", (k,)), None)  # bools: probabilities
             var = b._intern(Node("mc_var", (gnode,), "f", (k,)), None)

@@ -5,6 +5,28 @@ SHD_EXPORT int shd_abi_version(void) { return 1; }
 SHD_EXPORT int shd_n_varying(void) { return 1; }
 SHD_EXPORT int shd_n_uniform(void) { return 0; }
 SHD_EXPORT int shd_n_outputs(void) { return 2; }
+#ifndef SHD_PATTERN_37B1EE320C72393B
+#define SHD_PATTERN_37B1EE320C72393B
+static const double shd_pattern_37b1ee320c72393b[64] = {
+  0x1.fd18f2d26503bp-1, -0x1.57482fc3945cap+0, -0x1.a672d44943269p-2, 0x1.d1d973990987bp-3,
+  -0x1.106f270bd3265p+0, -0x1.145fbe37fde87p-2, 0x1.78fcc3f02b81cp-2, 0x1.3efa9f2e41dd4p+0,
+  -0x1.12d85028f7a5ep-4, 0x1.2f5f8a0c89773p-1, 0x1.ee4dcc45edfe8p+0, -0x1.85c3f280e88dcp-1,
+  0x1.49d83dba558adp-1, 0x1.2b2a15c5178cbp+1, -0x1.6927dee06bbd6p-1, -0x1.8ef8ff84a7629p-6,
+  -0x1.a20ad421dd8e5p-1, -0x1.b934ecf415f59p-4, 0x1.17054e2dddb8fp-1, 0x1.b7d507ab1e6fcp+0,
+  0x1.989f043ce1d11p+0, -0x1.b88aa16be8841p-1, -0x1.1c696550d20e6p-3, 0x1.04d4471f7497cp-1,
+  -0x1.78aa923e1cf07p-2, 0x1.14af6896d6827p-2, 0x1.1090fdcd3bde7p+0, -0x1.3ed0e72193326p+0,
+  0x1.a7309f2e5a5d5p+0, -0x1.ad5eab925d81dp-1, -0x1.f9fbb86524244p-4, 0x1.0dbc533cb575cp-1,
+  0x1.d7094ffbff4c4p-2, 0x1.749e858b4c5b3p+0, -0x1.da13c784389eep-1, -0x1.779c6199b2e57p-3,
+  -0x1.53ceb645621ecp-3, 0x1.eab8ede38364fp-2, 0x1.81d23e0c22a13p+0, -0x1.ccb491e435c30p-1,
+  -0x1.7fbbf215645dfp-3, 0x1.d29a502df198fp-2, 0x1.71c3788c0e8c2p+0, -0x1.dd26840ca9382p-1,
+  -0x1.5df60256f7204p-1, -0x1.d5d6b2f7fa208p-8, 0x1.54be97fd23bbep-1, 0x1.61b75b034a4f3p+1,
+  0x1.394e79b3f921cp-1, 0x1.061c1e2f3b3dep+1, -0x1.7ac8b082611cap-1, -0x1.a0e24fc2995d3p-5,
+  -0x1.5bebf5f037451p-2, 0x1.30cbe02ecdd8bp-2, 0x1.1cc5f009a8286p+0, -0x1.30a6472d9d60bp+0,
+  0x1.314607a76ee3fp-1, 0x1.f38b0169f8fd4p+0, -0x1.83a40da2e8c0ep-1, -0x1.0613909bbde6cp-4,
+  -0x1.3df80e0fe54d1p+0, -0x1.76fe71675b444p-2, 0x1.164e9ed268d75p-2, 0x1.11419d4da523ap+0,
+};
+#endif
+
 
 SHD_EXPORT int shd_eval(int64_t n, const double *restrict varying, const double *restrict uniform, double *restrict out, int64_t point0, int threads) {
   (void)varying; (void)uniform; (void)point0;
@@ -14,10 +36,15 @@ SHD_EXPORT int shd_eval(int64_t n, const double *restrict varying, const double 
     const double n0 = varying[(int64_t)0 * n + i];
     const double n2 = (double)(point0 + i);
     double n3_sum0 = 0.0, n3_sq0 = 0.0, n3_c0 = 0.0;
+    const uint64_t n3_h = shd_mix64((uint64_t)n2 ^ UINT64_C(17415513177940123551));
+    const double *n3_t = shd_pattern_37b1ee320c72393b + (int64_t)(n3_h & UINT64_C(15)) * 4;
+    const double n3_sign = (n3_h & UINT64_C(16)) ? -1.0 : 1.0;
     const double n3_sd0 = sqrt(shd_max(0x1.0000000000000p-2, 0.0));
     for (int64_t s = 0; s < 4; ++s) {
-      const double n3_in0 = n0 + n3_sd0 * shd_normal(UINT64_C(8483433190333452267), (uint64_t)n2, (uint64_t)s, (uint64_t)4);
+      const double *n3_z = n3_t + s * 1;
+      const double n3_in0 = n0 + n3_sd0 * (n3_sign * n3_z[0]);
       const double n3_b0 = n3_in0;
+#line 1 "mc_fract.shd"
       const double n3_b2 = (n3_b0 * 0x1.0000000000000p+2);
       const double n3_b3 = shd_fract(n3_b2);
       const double n3_b4 = (n3_b3 * n3_b0);

@@ -312,22 +312,24 @@ def gauss2_hermite(f, ma, sa, mb, sb, rho=0.0, n=80):
 
 # ---- running shd ------------------------------------------------------------------------------
 @functools.lru_cache(maxsize=4096)
-def _lowered(src, rule, sigmas):
+def _lowered(src, rule, sigmas, pattern=None):
     from shd_lang.compile import compile_source
-    from shd_lang.rules.lower import lower
+    from shd_lang.rules.lower import LowerConfig, lower
     from shd_lang.rules.schedule import Schedule
 
     dag = compile_source(src)
-    return lower(dag, Schedule.uniform(rule), dict(sigmas)).dag
+    cfg = LowerConfig() if pattern is None else LowerConfig(pattern=pattern)
+    return lower(dag, Schedule.uniform(rule), dict(sigmas), cfg).dag
 
 
-def shd_moments(src, rule, sigmas, points):
+def shd_moments(src, rule, sigmas, points, pattern=None):
     """(mean, var) arrays of shd's smoothed program at the given points.
 
-    sigmas: {input: sigma}; points: {input: array of means}."""
+    sigmas: {input: sigma}; points: {input: array of means}; pattern: how mc groups draw
+    (lang/patterns.py; None: the default)."""
     from shd_lang.interp import evaluate
 
-    dag = _lowered(src, rule, tuple(sorted((k, float(v)) for k, v in sigmas.items())))
+    dag = _lowered(src, rule, tuple(sorted((k, float(v)) for k, v in sigmas.items())), pattern)
     out = evaluate(dag, {k: np.atleast_1d(np.asarray(v, float)) for k, v in points.items()})
     return out[0], out[1]
 
@@ -337,8 +339,8 @@ def unary_src(expr):
     return "float main(float x) { return %s; }" % expr
 
 
-def shd1(expr, rule, sigma, mus):
-    return shd_moments(unary_src(expr), rule, {"x": sigma}, {"x": mus})
+def shd1(expr, rule, sigma, mus, pattern=None):
+    return shd_moments(unary_src(expr), rule, {"x": sigma}, {"x": mus}, pattern)
 
 
 # ---- tolerances -------------------------------------------------------------------------------

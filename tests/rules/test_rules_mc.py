@@ -1,6 +1,8 @@
 """The Monte-Carlo rule mc(n) (docs/smoothing.md#mcn): unbiased mean with error sd sigma_Y/sqrt(n),
-E[Var estimate] = (n-1)/n sigma_Y^2, for every op; deterministic. The normals are a hash of
-the point index, so R points with the same mean are R independent replicates."""
+E[Var estimate] = (n-1)/n sigma_Y^2, for every op; deterministic. With independent draws
+(pattern random) the normals are a hash of the point index, so R points with the same mean are
+R independent replicates; the default pattern's points share its few randomised copies (so
+its statistics over seeds are tests/test_patterns.py's), and its error is below random's."""
 import math
 
 import numpy as np
@@ -11,8 +13,8 @@ from quad import gauss2_hermite, gauss_moments, gauss_moments_gl, shd1, shd_mome
 NS = (2, 4, 8, 16, 32)
 
 
-def replicates(expr, n, sigma, mu, r):
-    m, v = shd1(expr, f"mc:{n}", sigma, np.full(r, float(mu)))
+def replicates(expr, n, sigma, mu, r, pattern="random"):
+    m, v = shd1(expr, f"mc:{n}", sigma, np.full(r, float(mu)), pattern)
     return m, v
 
 
@@ -29,6 +31,10 @@ def test_rate_one_over_sqrt_n():
         assert abs(rms[n] * math.sqrt(n) / sd - 1.0) < 0.06, (n, rms[n] * math.sqrt(n) / sd)
     for n in NS[:-2]:
         assert 1.8 < rms[n] / rms[4 * n] < 2.2, (n, rms[n] / rms[4 * n])
+    for n in NS:  # the default pattern: less error at every n, under half of it from n = 8
+        m, _ = replicates("sin(x)", n, s, mu, r, pattern=None)
+        pattern_rms = math.sqrt(np.mean((m - ref.E) ** 2))
+        assert pattern_rms < (0.9 if n < 8 else 0.5) * rms[n], (n, pattern_rms, rms[n])
 
 
 MC_OPS = [  # (expr, mu, sigma): every op, means inside the domain (the Gaussian stays there)
@@ -84,7 +90,8 @@ def test_group_of_nodes_two_inputs():
     n, r = 16, 3000
     sx, sy, mx, my = 0.4, 0.3, 0.5, 1.5
     ref = gauss2_hermite(lambda a, b: np.sin(a * b) + a, mx, sx, my, sy, n=60)
-    m, v = shd_moments(src, f"mc:{n}", {"x": sx, "y": sy}, {"x": np.full(r, mx), "y": np.full(r, my)})
+    m, v = shd_moments(src, f"mc:{n}", {"x": sx, "y": sy}, {"x": np.full(r, mx), "y": np.full(r, my)},
+                       "random")
     se = math.sqrt(ref.Var / (n * r))
     assert abs(m.mean() - ref.E) <= 5 * se
     assert abs(v.mean() - (n - 1) / n * ref.Var) <= 5 * v.std() / math.sqrt(r)
