@@ -1,8 +1,8 @@
 """The plane baselines of issue 5: for the 7 base shaders on the plane (parallax none, path 1,
 t = 0, 480x320): plain render time (1 and 2 threads, C, minimum of 7 runs after a warm-up, in
-isolated worker processes), RMSE of the plain shader and of supersampling with 2..32 samples
-against the 1000-sample ground truth, and the time to compute the ground truth; plus a
-contact sheet of all 21 plane shaders, plain vs ground truth.
+isolated worker processes), RMSE of the plain shader and of supersampling with 2..32
+samples against the ground truth (two estimates of 1024 samples), and the time to compute the
+ground truth; plus a contact sheet of all 21 plane shaders, plain vs ground truth.
 
     .venv/bin/python bench/plane_baselines.py [--out results] [--contact-samples 1000]
 
@@ -61,8 +61,9 @@ def main() -> None:
     with MeasurePool(timeout=600) as pool:
         for shader in SHADERS:
             dag = compile_scene(ROOT / "examples" / f"{shader}.shd", Scene("plane", "none"))
-            gt, gt_seconds, cached = ground_truth(dag, frame, 1000, threads=os.cpu_count() or 1)
-            row = {"shader": shader, "gt_seconds": gt_seconds, "gt_cached": cached,
+            truth = ground_truth(dag, frame, threads=os.cpu_count() or 1)
+            gt = truth.image
+            row = {"shader": shader, "gt_seconds": truth.seconds, "gt_cached": truth.cached,
                    "plain_ms_1t": frame_time(pool, dag, frame, 1) * 1e3,
                    "plain_ms_2t": frame_time(pool, dag, frame, 2) * 1e3,
                    "plain_rmse": rmse(render(dag, frame).image, gt).rmse, "ss": {}}
@@ -79,7 +80,7 @@ def main() -> None:
                "flags": " ".join(FLAGS), "python": platform.python_version()}
     meta = {"commit": commit, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
             "command": "python bench/plane_baselines.py", "machine": machine,
-            "frame": "plane, parallax none, path 1, t = 0, 480x320; ground truth 1000 samples"}
+            "frame": "plane, parallax none, path 1, t = 0, 480x320; ground truth 2 x 1024 samples"}
     atomic_write(out / "plane_baselines.json", json.dumps({"meta": meta, "rows": rows}, indent=1))
     lines = ["# Plane baselines (issue 5)", "",
              f"Commit `{commit}`, {meta['date']}, `{meta['command']}`.",
@@ -108,7 +109,7 @@ def contact_sheet(path: Path, frame: Frame, samples: int) -> None:
         for parallax in PARALLAX:
             dag = compile_scene(ROOT / "examples" / f"{shader}.shd", Scene("plane", parallax))
             plain = render(dag, frame).image
-            gt = ground_truth(dag, frame, samples, threads=os.cpu_count() or 1)[0]
+            gt = ground_truth(dag, frame, samples, threads=os.cpu_count() or 1).image
             pair = np.concatenate([plain, np.ones((frame.height, 4, 3)), gt], axis=1)
             tiles.append(pair[::2, ::2])
             print(f"contact sheet: {shader} {parallax}", flush=True)

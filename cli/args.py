@@ -3,6 +3,10 @@ from __future__ import annotations
 
 import argparse
 
+from shd_lang.patterns import DEFAULT as DEFAULT_PATTERN
+from shd_lang.patterns import PATTERNS
+from shd_render.truth import SAMPLES as TRUTH_SAMPLES
+
 from . import commands, render, tune
 
 
@@ -161,10 +165,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="time t, a per-frame uniform (default: 0)")
     add_smoothing_choice(r)
     r.add_argument("--supersample", type=int, metavar="N", help="N-sample supersampling baseline")
+    r.add_argument("--ss-pattern", choices=PATTERNS, default=DEFAULT_PATTERN,
+                   help="how --supersample and mc:N rules draw their samples: a fixed pattern "
+                   "computed at compile time and decorrelated per pixel (lattice, the default; "
+                   "sobol, which needs scipy; stratified), or random, independent draws per "
+                   "sample as the paper's baseline (docs/smoothing.md#sample-patterns)")
     r.add_argument("--ground-truth", action="store_true",
-                   help="render the ground truth (cached by program, frame, size and samples)")
-    r.add_argument("--samples", type=int, default=1000,
-                   help="samples per pixel of the ground truth (default: 1000)")
+                   help="render the ground truth (cached by program, frame, size and samples): "
+                   "the mean of two independent estimates, with its own error printed")
+    r.add_argument("--samples", type=int, default=TRUTH_SAMPLES,
+                   help="samples per pixel in each of the ground truth's two estimates "
+                   f"(default: {TRUTH_SAMPLES})")
     r.add_argument("--backend", choices=("c", "interp"), default="c",
                    help="c (default) or the slow numpy interpreter")
     r.add_argument("--threads", type=int, default=1, help="threads for the C backend (default: 1)")
@@ -226,8 +237,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default: 480x320)")
     t.add_argument("--points", type=int, default=5000,
                    help="tuning points (default: 5000)")
-    t.add_argument("--truth-samples", type=int, default=1000,
-                   help="ground-truth samples per point and per pixel (default: 1000)")
+    t.add_argument("--truth-samples", type=int, default=TRUTH_SAMPLES,
+                   help="ground-truth samples per point and per pixel, in each of the truth's "
+                   f"two independent estimates (default: {TRUTH_SAMPLES})")
     t.add_argument("--repeats", type=int, default=5,
                    help="timed runs per frame time, after a warm-up; the minimum is kept "
                    "(default: 5)")

@@ -63,7 +63,7 @@ def _rings_frames(size=(120, 80)):
     dag = compile_file(ROOT / "examples" / "rings.shd")
     frame = Frame(*size, 0.0, 1)
     ss = render(supersampled_program(dag, 4, stream_seed(STREAM_SS, frame)), frame, "interp")
-    truth, _, _ = ground_truth(dag, frame, 256, "interp")
+    truth = ground_truth(dag, frame, 256, "interp").image
     return np.clip(ss.image, 0, 1), np.clip(truth, 0, 1)
 
 

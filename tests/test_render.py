@@ -12,6 +12,7 @@ from shd_lang.scene import GEOMETRIES, PARALLAX, Scene, compile_scene
 from shd_render.errors import rmse
 from shd_render.frame import (STREAM_SS, Frame, render, smoothed_program, stream_seed,
                               supersampled_program)
+from shd_render.images import read_image
 from shd_render.truth import ground_truth
 from shd_lang.rules.schedule import Schedule
 
@@ -70,17 +71,20 @@ def test_smoothed_interpreter_and_c_agree(shader, parallax, rule):
                                rtol=1e-9, atol=1e-9)
 
 
-def test_ground_truth_converges_and_is_cached(monkeypatch, tmp_path):
+def test_ground_truth_converges_knows_its_own_error_and_is_cached(monkeypatch, tmp_path):
+    """More samples, less error; each truth's own RMSE (from its two halves) is its actual
+    error against a 16x larger truth, within a factor of 1.6; a second call is the cache's."""
     monkeypatch.setenv("SHD_CACHE_DIR", str(tmp_path))
     dag = program("checkerboard", "plane", "none")
     frame = Frame(48, 32, 0.0, 1)
-    gt = {n: ground_truth(dag, frame, n, threads=2)[0] for n in (64, 256, 1024, 4096)}
-    errs = [rmse(gt[n], gt[4096]).rmse for n in (64, 256, 1024)]
+    gt = {n: ground_truth(dag, frame, n, threads=2) for n in (16, 64, 256, 4096)}
+    errs = [rmse(gt[n].image, gt[4096].image).rmse for n in (16, 64, 256)]
     assert errs[0] > errs[1] > errs[2] > 0
-    # Monte Carlo: quadrupling the samples about halves the error (allow 1.4x..3x).
-    assert 1.4 < errs[0] / errs[1] < 3.0 and 1.4 < errs[1] / errs[2] < 3.2
-    img, seconds, cached = ground_truth(dag, frame, 64)
-    assert cached and np.array_equal(img, gt[64])
+    for n, err in zip((16, 64, 256), errs):
+        assert not gt[n].cached and err / 1.6 < gt[n].own_rmse < err * 1.6, (n, err, gt[n])
+    again = ground_truth(dag, frame, 64)
+    assert again.cached and np.array_equal(again.image, gt[64].image)
+    assert again.own_rmse == gt[64].own_rmse
 
 
 def test_supersampling_uses_independent_seeded_samples():
@@ -99,7 +103,7 @@ def test_supersampling_error_falls_with_samples(tmp_path, monkeypatch):
     monkeypatch.setenv("SHD_CACHE_DIR", str(tmp_path))
     dag = program("checkerboard", "plane", "none")
     frame = Frame(64, 48, 0.0, 1)
-    gt = ground_truth(dag, frame, 2000, threads=2)[0]
+    gt = ground_truth(dag, frame, 2000, threads=2).image
     errs = [rmse(render(supersampled_program(dag, n, stream_seed(STREAM_SS, frame)), frame).image,
                  gt).rmse for n in (2, 8, 32)]
     assert errs[0] > errs[1] > errs[2]
@@ -111,11 +115,19 @@ def test_cli_render_modes_and_compare(capsys, tmp_path, monkeypatch):
     base = ["render", shader, "--scene", "plane", "--parallax", "ripples", "--size", "48x32"]
     outs = {}
     for name, extra in [("plain", []), ("gauss", ["--rule", "gaussian"]),
-                        ("ss", ["--supersample", "4"]), ("gt", ["--ground-truth", "--samples", "64"])]:
+                        ("ss", ["--supersample", "4"]),
+                        ("ss_random", ["--supersample", "4", "--ss-pattern", "random"]),
+                        ("gt", ["--ground-truth", "--samples", "64"])]:
         outs[name] = tmp_path / f"{name}.exr"
         assert main(base + extra + ["-o", str(outs[name])]) == 0, capsys.readouterr().err
     printed = capsys.readouterr().out
-    assert "ground truth, 64 samples" in printed and "smoothed: gaussian" in printed
+    assert "ground truth, 2 x 64 samples, its own RMSE 0.0" in printed
+    assert "smoothed: gaussian" in printed and "supersampled, 4 samples, lattice pattern" in printed
+    assert "supersampled, 4 samples, random pattern" in printed
+    assert not np.array_equal(read_image(outs["ss"]), read_image(outs["ss_random"]))
+    assert main(base + ["--supersample", "4", "--ss-pattern", "halton", "-o",
+                        str(tmp_path / "x.png")]) == 2
+    assert "invalid choice: 'halton'" in capsys.readouterr().err
     assert main(["compare", str(outs["plain"]), str(outs["gt"]), "--heatmap",
                  str(tmp_path / "heat.png")]) == 0
     assert capsys.readouterr().out.startswith("RMSE ")

@@ -3,8 +3,9 @@
 
 The tuning set is a seeded set of points (x, y, t) — x ~ U[0, W), y ~ U[0, H), t ~ U[0, 1] on
 one camera path — the same for every variant of a program. Its ground truth is the clamped
-mean of f over many Gaussian jitters of (x, y) (sigma 0.5 px, t held), one generator per
-point, computed once and cached on disk like the frame ground truth. The `sampled` rho
+mean of f over many Gaussian jitters of (x, y) (sigma 0.5 px, t held), drawn from the sample
+pattern as two independent estimates (whose difference estimates the truth's own error),
+computed once and cached on disk like the frame ground truth. The `sampled` rho
 constants are estimated once from Gaussian neighbourhoods of the first tuning points.
 """
 from __future__ import annotations
@@ -15,11 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from shd_lang import patterns
 from shd_lang.dag import Dag
 from shd_lang.rules.lower import LowerConfig
 from shd_lang.rules.sampled import estimate_correlations
 from shd_render.frame import SUITE_SEED, sigmas_of, supersampled_program
-from shd_render.truth import program_key, save_npy, truth_dir
+from shd_render.truth import SAMPLES, Truth, cached_pair, program_key, truth_dir
 
 from .genome import GeneSpace
 
@@ -37,7 +39,7 @@ class TuningSet:
     width: int = 480
     height: int = 320
     points: int = 5000
-    truth_samples: int = 1000
+    truth_samples: int = SAMPLES
     path: int = 1
     rho_points: int = 100
     rho_samples: int = 256
@@ -62,6 +64,7 @@ class Problem:
     rho_table: dict
     truth_seconds: float = 0.0
     truth_cached: bool = False
+    truth_rmse: float = 0.0  # the truth's own error, estimated from its two halves
 
     @property
     def sigmas(self) -> dict:
@@ -81,7 +84,7 @@ class Problem:
             raise ValueError("the tuner needs a scene program main(x, y, t, path)")
         space = GeneSpace.of(dag, set(sigmas_of(dag)))
         points = tuning.sample()
-        truth, seconds, cached = points_truth(dag, tuning, points, threads)
+        truth = points_truth(dag, tuning, points, threads)
         k = min(tuning.rho_points, tuning.points)
         sample = {"x": points[0, :k], "y": points[1, :k], "t": points[2, :k],
                   "path": np.full(k, float(tuning.path))}
@@ -90,30 +93,28 @@ class Problem:
         lanes = {d.name: d.type.lanes for d in dag.inputs}
         sig = {n: (float(v),) * lanes[n] for n, v in sigmas_of(dag).items()}
         rho = estimate_correlations(dag, sig, cfg)
-        return Problem(dag, space, tuning, points, truth, rho, seconds, cached)
+        return Problem(dag, space, tuning, points, truth.image, rho, truth.seconds,
+                       truth.cached, truth.own_rmse)
 
 
 def points_truth(dag: Dag, tuning: TuningSet, points: np.ndarray,
-                 threads: int = 0) -> tuple[np.ndarray, float, bool]:
-    """(clamped ground truth (lanes, n), seconds it took, whether it came from the cache)."""
-    import time
-
+                 threads: int = 0) -> Truth:
+    """The clamped ground truth (lanes, n) of the tuning points, from two independent
+    estimates of `truth_samples` each (shd_render.truth.cached_pair)."""
     from shd_backend_c.compile import compile_dag
 
     key = (f"{program_key(dag)}-tune-{tuning.width}x{tuning.height}-p{tuning.path}-"
-           f"n{tuning.points}-s{tuning.truth_samples}")
-    path = truth_dir() / f"{key}.npy"
-    if path.exists() and not os.environ.get("SHD_NO_CACHE"):
-        return np.load(path), 0.0, True
-    start = time.perf_counter()
-    ss = supersampled_program(dag, tuning.truth_samples, _seed(STREAM_TUNE_GT, tuning.path))
-    prog = compile_dag(ss, varying=list(TUNE_VARYING))
-    var, uni = bind_points(points, tuning.path, prog.layout)
-    out = prog.run(var, uni, 0, threads or os.cpu_count() or 1)
-    truth = np.clip(out, 0.0, 1.0)
-    seconds = time.perf_counter() - start
-    save_npy(path, truth)
-    return truth, seconds, False
+           f"n{tuning.points}-s{tuning.truth_samples}-{patterns.DEFAULT}-pair")
+
+    def estimate(half: int) -> np.ndarray:
+        ss = supersampled_program(dag, tuning.truth_samples,
+                                  _seed(STREAM_TUNE_GT, tuning.path, half))
+        prog = compile_dag(ss, varying=list(TUNE_VARYING))
+        var, uni = bind_points(points, tuning.path, prog.layout)
+        return prog.run(var, uni, 0, threads or os.cpu_count() or 1)
+
+    t = cached_pair(truth_dir() / f"{key}.npy", estimate)
+    return Truth(np.clip(t.image, 0.0, 1.0), t.own_rmse, t.seconds, t.cached)
 
 
 def bind_points(points: np.ndarray, path: int, layout) -> tuple[np.ndarray, np.ndarray]:

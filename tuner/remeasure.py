@@ -25,7 +25,7 @@ from shd_backend_c.measure import Job, MeasurePool
 from shd_lang.dag import Dag
 from shd_render.errors import rmse
 from shd_render.frame import Frame, lanes_to_image
-from shd_render.truth import ground_truth
+from shd_render.truth import SAMPLES, ground_truth
 
 from .worker import build_or_reason
 
@@ -37,7 +37,7 @@ class FrameSettings:
     times: tuple[float, ...] = (0.1, 0.4, 0.7)
     time_frame: float = 0.4
     paths: tuple[int, ...] = (1, 2)  # the first is the tuned path; the others are transfer
-    truth_samples: int = 1000
+    truth_samples: int = SAMPLES
     repeats: int = 5
     threads: int = 2
 
@@ -95,16 +95,19 @@ class FrameHarness:
                 except (ValueError, KeyError):
                     continue  # a torn line: measure that variant again
         self._truth: dict[tuple[float, int], np.ndarray] = {}
+        self.truth_rmse: dict[tuple[float, int], float] = {}  # each truth's own error
 
     def truth(self, time: float, path: int) -> np.ndarray:
         if (time, path) not in self._truth:
             frame = self.s.frame(time, path)
             self.note(f"ground truth: path {path}, t = {time:g}, {frame.width}x{frame.height}, "
                       f"{self.s.truth_samples} samples per pixel")
-            image, seconds, cached = ground_truth(self.dag, frame, self.s.truth_samples)
-            if not cached:
-                self.note(f"  computed in {seconds:.1f} s (cached for next time)")
-            self._truth[(time, path)] = np.clip(image, 0.0, 1.0)
+            t = ground_truth(self.dag, frame, self.s.truth_samples)
+            if not t.cached:
+                self.note(f"  computed in {t.seconds:.1f} s (cached for next time); its own "
+                          f"RMSE {t.own_rmse:.2g}")
+            self._truth[(time, path)] = np.clip(t.image, 0.0, 1.0)
+            self.truth_rmse[(time, path)] = t.own_rmse
         return self._truth[(time, path)]
 
     def measure(self, program: Dag, need_image: bool = True) -> tuple[Measured, np.ndarray | None]:
