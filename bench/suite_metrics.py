@@ -3,7 +3,11 @@
 Definitions (all on the re-measured frontiers: frame time single-threaded at t = 0.4, error the
 mean over the held-out frames of path 1):
 
-- **Speed-up over SS at SS_N's error** (N = 4, 8, 16): take the fastest variant of ours whose
+- **Speed-up against the supersampling frontier at SS_N's error** (SSF4, SSF8, SSF16): at the
+  error E of SS_N (the sample pattern), T_frontier(E) / T(the fastest variant of ours with
+  error <= E); the frontier's time is the faster of both kinds of supersampling (pattern and
+  paper-style) at E, each interpolated log-log (tuner.pareto.frontier_time_at).
+- **Speed-up over SS at SS_N's error** (N = 4, 8, 16; of either kind separately): take the fastest variant of ours whose
   error is at most E(SS_N); the speed-up is T_SS(e) / T(variant), where T_SS(e) is the time
   supersampling needs for the variant's own error e, interpolated log-log between the two
   measured SS points that bracket e. Below SS32's error (outside the measured curve) T_SS is
@@ -20,6 +24,8 @@ from __future__ import annotations
 import math
 import statistics
 
+from shd_tuner.pareto import curve_time_at, frontier_time_at
+
 SPEEDUP_AT = (4, 8, 16)
 
 
@@ -27,36 +33,38 @@ def _ok(rows: list[dict]) -> list[dict]:
     return [r for r in rows if r.get("ok") and r.get("frame_ms") and r.get("error") is not None]
 
 
-def ss_curve(data: dict) -> list[tuple[float, float, int]]:
-    """(time ms, error, samples) of the supersampling baselines, by sample count."""
-    return sorted(((r["frame_ms"], r["error"], r["samples"]) for r in _ok(data["supersampling"])),
+def ss_curve(data: dict, key: str = "supersampling") -> list[tuple[float, float, int]]:
+    """(time ms, error, samples) of one kind of supersampling (`supersampling`: the sample
+    pattern; `paper_supersampling`: independent jitters), by sample count."""
+    return sorted(((r["frame_ms"], r["error"], r["samples"]) for r in _ok(data.get(key) or [])),
                   key=lambda x: x[2])
 
 
-def ss_time_at(error: float, curve: list[tuple[float, float, int]]) -> tuple[float, bool] | None:
-    """Supersampling's time for `error`, log-log interpolated on its curve, and whether that
-    is exact (False: the error is below the curve and T(SS32) is a lower bound)."""
-    if not curve:
-        return None
-    pts = sorted(curve, key=lambda x: x[2])
-    if error >= pts[0][1]:
-        return pts[0][0], True
-    for (t0, e0, _), (t1, e1, _) in zip(pts, pts[1:]):
-        if e1 <= error <= e0:
-            if e0 == e1:
-                return t0, True
-            w = (math.log(e0) - math.log(error)) / (math.log(e0) - math.log(e1))
-            return math.exp(math.log(t0) + w * (math.log(t1) - math.log(t0))), True
-    if error < min(e for _, e, _ in pts):
-        return max(t for t, _, _ in pts), False
-    # a non-monotone curve: the fastest SS point with error <= the target
-    ok = [t for t, e, _ in pts if e <= error]
-    return (min(ok), True) if ok else None
-
-
-def speedup(data: dict, n: int) -> dict | None:
-    """The speed-up over supersampling at the error of SS_n (see the module doc)."""
+def ssf_speedup(data: dict, n: int) -> dict | None:
+    """The speed-up against the supersampling frontier at the error E of the pattern's SS_n:
+    T_frontier(E) / T(the fastest variant of ours with error <= E), the frontier being the
+    faster of both kinds of supersampling at E, each curve interpolated log-log."""
     curve = ss_curve(data)
+    target = next((e for _, e, s in curve if s == n), None)
+    if target is None:
+        return None
+    good = [r for r in _ok(data["ours"]) if r["error"] <= target]
+    if not good:
+        return {"n": n, "target": target, "value": None, "variant": None}
+    v = min(good, key=lambda r: r["frame_ms"])
+    t_f, _ = frontier_time_at(target, [curve, ss_curve(data, "paper_supersampling")])
+    return {"n": n, "target": target, "value": t_f / v["frame_ms"], "variant": v["id"]}
+
+
+def ss_time_at(error: float, curve: list[tuple[float, float, int]]) -> tuple[float, bool] | None:
+    """Supersampling's time for `error` on one curve (tuner.pareto.curve_time_at)."""
+    return curve_time_at(error, curve)
+
+
+def speedup(data: dict, n: int, key: str = "supersampling") -> dict | None:
+    """The speed-up over one kind of supersampling at the error of its SS_n (see the module
+    doc)."""
+    curve = ss_curve(data, key)
     target = next((e for _, e, s in curve if s == n), None)
     if target is None:
         return None
@@ -121,7 +129,17 @@ def dorn_beaten(data: dict) -> float | None:
 def headline(data: dict) -> dict:
     """Every ratio of one combination, as plain numbers (None where undefined)."""
     return {"speedup": {n: speedup(data, n) for n in SPEEDUP_AT},
+            "ssf": {n: ssf_speedup(data, n) for n in SPEEDUP_AT},
+            "paper": {n: speedup(data, n, "paper_supersampling") for n in SPEEDUP_AT},
+            "old_baseline": old_baseline(data),
             "dorn": dorn_ratio(data), "dorn_beaten": dorn_beaten(data)}
+
+
+def old_baseline(data: dict) -> bool:
+    """Whether a result predates the sample patterns: its supersampling rows are independent
+    jitters (no `pattern` recorded), so its SS_N are the paper-style baseline."""
+    rows = data.get("supersampling") or []
+    return bool(rows) and all("pattern" not in r for r in rows)
 
 
 def spread(values: list[float | None], worst: str) -> dict:

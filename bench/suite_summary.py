@@ -52,28 +52,30 @@ def _pct(v) -> str:
 
 def headline_section(rows: list[tuple[Combo, dict]]) -> tuple[list[str], dict]:
     out = ["## Headline ratios", "",
-           "Speed-up over supersampling at the error of SS_N: T_SS(e)/T(ours), for the fastest "
-           "variant of ours with error e ≤ E(SS_N), T_SS interpolated log-log on the measured "
-           "SS curve (≥: e is below SS32's error and T(SS32) was used, a lower bound). "
-           "Ours/Dorn\\*: our lowest error among variants no slower than Dorn\\* (Dorn's "
-           "lowest-error variant), over Dorn\\*'s error; below 1 means we beat Dorn's best at its "
-           "own time. Dorn beaten: the share of Dorn's frontier points where a variant of ours "
-           "at most as slow has lower error.", "",
-           "| combination | SS4 | SS8 | SS16 | ours/Dorn\\* at Dorn\\*'s time | Dorn points "
-           "beaten |", "|---|---:|---:|---:|---:|---:|"]
+           "SSF_N: the speed-up against the supersampling frontier at the error E of SS_N (a "
+           "fixed low-discrepancy pattern of N samples, decorrelated per pixel, as a renderer "
+           "draws it): T_frontier(E) / T(the fastest variant of ours with error ≤ E), the "
+           "frontier being the faster of both kinds of supersampling at E, interpolated "
+           "log-log. Paper-style SS8: the old baseline, SS_N of independent Gaussian jitters "
+           "(T_SS(e)/T(ours) on its own curve, e the error of the fastest variant of ours at "
+           "most E(SS8)); ≥: e is below SS32's error and T(SS32) was used, a lower bound. "
+           "†: measured before the sample patterns, so its SS_N are the paper-style "
+           "baseline and SSF_N is against it. Ours/Dorn\\*: our lowest error among variants "
+           "no slower than Dorn\\* (Dorn's lowest-error variant), over Dorn\\*'s error; below "
+           "1 means we beat Dorn's best at its own time. Dorn beaten: the share of Dorn's "
+           "frontier points where a variant of ours at most as slow has lower error.", "",
+           "| combination | SSF4 | SSF8 | SSF16 | paper-style SS8 | ours/Dorn\\* at Dorn\\*'s "
+           "time | Dorn points beaten |", "|---|---:|---:|---:|---:|---:|---:|"]
     table = {}
     for c, data in rows:
         h = m.headline(data)
         table[c.name] = h
-        cells = []
-        for n in m.SPEEDUP_AT:
-            s = h["speedup"][n]
-            if s is None or s["value"] is None:
-                cells.append("miss" if s else "—")
-            else:
-                cells.append(("≥" if s["bound"] else "") + f"{s['value']:.1f}x")
+        cells = [_speedup_cell(h["ssf"][n]) for n in m.SPEEDUP_AT]
+        paper = h["speedup"][8] if h["old_baseline"] else h["paper"][8]
+        cells.append(_speedup_cell(paper))
         d = h["dorn"]
-        out.append(f"| {c.name} | {' | '.join(cells)} | "
+        name = c.name + (" †" if h["old_baseline"] else "")
+        out.append(f"| {name} | {' | '.join(cells)} | "
                    f"{_f(d and d['value'], '{:.2f}')} | {_pct(h['dorn_beaten'])} |")
     stats = {}
     for label, keep in (("plane", lambda c: c.geometry == "plane"),
@@ -83,25 +85,42 @@ def headline_section(rows: list[tuple[Combo, dict]]) -> tuple[list[str], dict]:
             continue
         st = {f"SS{n}": m.spread([_val(h["speedup"][n]) for _, h in sel], "min")
               for n in m.SPEEDUP_AT}
+        st.update({f"SSF{n}": m.spread([_val(h["ssf"][n]) for _, h in sel], "min")
+                   for n in m.SPEEDUP_AT})
+        st.update({f"paper_SS{n}": m.spread([_val(h["speedup"][n] if h["old_baseline"]
+                                                  else h["paper"][n]) for _, h in sel], "min")
+                   for n in m.SPEEDUP_AT})
+        st["old_baseline"] = sum(1 for _, h in sel if h["old_baseline"])
         st["dorn_ratio"] = m.spread([h["dorn"] and h["dorn"]["value"] for _, h in sel], "max")
         st["at_least_10x_SS8"] = sum(1 for _, h in sel if (_val(h["speedup"][8]) or 0) >= 10)
+        st["at_least_10x_SSF8"] = sum(1 for _, h in sel if (_val(h["ssf"][8]) or 0) >= 10)
         st["beats_dorn"] = sum(1 for _, h in sel if h["dorn"] and h["dorn"]["value"] is not None
                                and h["dorn"]["value"] < 1)
         stats[label] = st
-    out += ["", "| set | combinations | SS4 median / worst | SS8 median / worst | "
-            "SS16 median / worst | ≥10x at SS8 | ours/Dorn\\* median / worst | beat Dorn\\* |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    out += ["", "| set | combinations | SSF4 median / worst | SSF8 median / worst | "
+            "SSF16 median / worst | ≥10x at SSF8 | paper-style SS8 median / worst | "
+            "ours/Dorn\\* median / worst | beat Dorn\\* |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for label, st in stats.items():
-        sp = [f"{_x(st[f'SS{n}']['median'])} / {_x(st[f'SS{n}']['worst'])}"
+        sp = [f"{_x(st[f'SSF{n}']['median'])} / {_x(st[f'SSF{n}']['worst'])}"
               for n in m.SPEEDUP_AT]
+        pp = st["paper_SS8"]
         dr = st["dorn_ratio"]
-        out.append(f"| {label} | {st['SS8']['count']} | {' | '.join(sp)} | "
-                   f"{st['at_least_10x_SS8']} | {_f(dr['median'], '{:.2f}')} / "
-                   f"{_f(dr['worst'], '{:.2f}')} | {st['beats_dorn']} |")
+        old = f" ({st['old_baseline']} †)" if st["old_baseline"] else ""
+        out.append(f"| {label} | {st['SSF8']['count']}{old} | {' | '.join(sp)} | "
+                   f"{st['at_least_10x_SSF8']} | {_x(pp['median'])} / {_x(pp['worst'])} | "
+                   f"{_f(dr['median'], '{:.2f}')} / {_f(dr['worst'], '{:.2f}')} | "
+                   f"{st['beats_dorn']} |")
     out += ["", "A combination where ours never reaches SS_N's error counts as 0x (\"miss\") in "
             "the median and the worst case.", ""]
     out += targets(stats)
     return out, {"per_combination": table, "spread": stats}
+
+
+def _speedup_cell(s: dict | None) -> str:
+    if s is None or s["value"] is None:
+        return "miss" if s else "—"
+    return ("≥" if s.get("bound") else "") + f"{s['value']:.1f}x"
 
 
 def _val(s: dict | None):
@@ -112,13 +131,13 @@ def targets(stats: dict) -> list[str]:
     st = stats.get("plane")
     if not st:
         return []
-    n = st["SS8"]["count"]
-    med = st["SS8"]["median"]
-    lines = ["Targets (issue 7), on the plane combinations run:", "",
+    n = st["SSF8"]["count"]
+    med = st["SSF8"]["median"]
+    lines = ["Targets, on the plane combinations run, against the supersampling frontier:", "",
              f"- median speed-up at SS8's error ≥ 5x: {_x(med)} — "
              f"{'met' if med is not None and med >= 5 else 'missed'};",
-             f"- ≥ 10x on a third of them: {st['at_least_10x_SS8']} of {n} — "
-             f"{'met' if st['at_least_10x_SS8'] * 3 >= n else 'missed'};",
+             f"- ≥ 10x on a third of them: {st['at_least_10x_SSF8']} of {n} — "
+             f"{'met' if st['at_least_10x_SSF8'] * 3 >= n else 'missed'};",
              f"- lower error than Dorn\\* at its time on every shader: {st['beats_dorn']} of {n} "
              f"— {'met' if st['beats_dorn'] == n else 'missed'}.", ""]
     if n < 21:

@@ -32,6 +32,20 @@ def test_tune_writes_every_report_file(tuned):
     assert errs == sorted(errs, reverse=True)
     for row in data["supersampling"]:
         assert (tuned / row["image"]).is_file()
+    # both kinds of supersampling, N = 2..32: the pattern (the baseline) and paper-style
+    assert [(r["samples"], r["pattern"]) for r in data["supersampling"]] == \
+        [(n, "lattice") for n in (2, 4, 8, 16, 32)]
+    assert [(r["samples"], r["pattern"]) for r in data["paper_supersampling"]] == \
+        [(n, "random") for n in (2, 4, 8, 16, 32)]
+    assert all(r["label"].endswith("paper-style") for r in data["paper_supersampling"])
+    assert set(data["headline"]["paper_speedups"]) == {"2", "4", "8", "16", "32"}
+    # each ground truth's own error is recorded, and whether it resolves the errors shown
+    frame = data["frame"]
+    assert set(frame["truth_rmse"]) == {f"p{p} t{t}" for p in (1, 2) for t in ("0.1", "0.4", "0.7")}
+    assert all(0 < v < 0.05 for v in frame["truth_rmse"].values())
+    assert frame["truth_resolves"] == (max(frame["truth_rmse"].values())
+                                       <= frame["smallest_error"] / 5)
+    assert 0 < data["tuning_set"]["truth_rmse"] < 0.05
     # the Dorn search used only exact and dorn, and it ran first (ours starts from its
     # frontier; with this population the 4 uniform individuals leave no room for that)
     recs = [json.loads(x) for x in (tuned / "archive.jsonl").read_text().splitlines()]

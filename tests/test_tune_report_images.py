@@ -109,8 +109,11 @@ def test_report_contents(result_dir):
     hl = {r[0]: r for r in page.table("headline")[1:]}
     assert hl["Ours*"][1] == "ours #12" and hl["Dorn*"][1] == "dorn #40"
     assert hl["SS*"][1] == "SS8"
-    sp = {r[0]: r[-1] for r in page.table("speedups")[1:]}
+    head = page.table("speedups")[0]
+    assert head[-2:] == ["speed-up", "paper-style speed-up"]
+    sp = {r[0]: r[-2] for r in page.table("speedups")[1:]}
     assert sp == {"2": "1.4×", "4": "2.6×", "8": "11.2×", "16": "—", "32": "—"}
+    assert {r[-1] for r in page.table("speedups")[1:]} == {"—"}  # no paper-style rows given
 
     # header and search statistics
     assert "480 × 320" in text and "abc1234" in text and "-std=c11 -O2" in text

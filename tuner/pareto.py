@@ -46,3 +46,37 @@ def ranks(points: Sequence[tuple[float, float, int]]) -> dict[int, int]:
             del left[i]
         rank += 1
     return out
+
+
+def curve_time_at(error: float, curve: Sequence[tuple[float, float, int]]) \
+        -> tuple[float, bool] | None:
+    """The time a baseline's curve of (time, error, samples) points needs for `error`,
+    log-log interpolated between the two points (by sample count) that bracket it, and
+    whether that is exact (False: the error is below the whole curve, and the time of its
+    most accurate point is a lower bound). None for an empty curve."""
+    if not curve:
+        return None
+    pts = sorted(curve, key=lambda x: x[2])
+    if error >= pts[0][1]:
+        return pts[0][0], True
+    for (t0, e0, _), (t1, e1, _) in zip(pts, pts[1:]):
+        if e1 <= error <= e0:
+            if e0 == e1:
+                return t0, True
+            w = (math.log(e0) - math.log(error)) / (math.log(e0) - math.log(e1))
+            return math.exp(math.log(t0) + w * (math.log(t1) - math.log(t0))), True
+    if error < min(e for _, e, _ in pts):
+        return max(t for t, _, _ in pts), False
+    ok = [t for t, e, _ in pts if e <= error]  # a non-monotone curve: the fastest good point
+    return (min(ok), True) if ok else None
+
+
+def frontier_time_at(error: float, curves: Sequence[Sequence[tuple[float, float, int]]]) \
+        -> tuple[float, bool] | None:
+    """The supersampling frontier's time for `error`: the fastest of the curves (each
+    interpolated by curve_time_at) that reach it; if none does, the lowest of their bounds."""
+    got = [r for r in (curve_time_at(error, c) for c in curves) if r is not None]
+    exact = [t for t, ok in got if ok]
+    if exact:
+        return min(exact), True
+    return (min(t for t, _ in got), False) if got else None

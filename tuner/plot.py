@@ -79,6 +79,14 @@ def plot_time_error(frontier: dict, path: Path) -> None:
     frontier_line(frontier.get("dorn"), headline.get("dorn_star"), "tab:orange", "s",
                   "Dorn et al. 2015 (frontier)", "Dorn*")
 
+    paper = sorted((p for p in map(_point, frontier.get("paper_supersampling") or [])
+                    if p is not None), key=lambda q: q[0])
+    if paper:
+        xs_all.extend(p[0] for p in paper)
+        ys_all.extend(p[1] for p in paper)
+        ax.plot([p[0] for p in paper], [p[1] for p in paper], color="tab:green", alpha=0.45,
+                marker="v", markersize=5, linewidth=1.0, linestyle="--",
+                label="paper-style SS$_N$ (independent jitter)")
     ss = []
     for v in frontier.get("supersampling") or []:
         p = _point(v)
@@ -90,7 +98,7 @@ def plot_time_error(frontier: dict, path: Path) -> None:
         xs_all.extend(xs)
         ys_all.extend(ys)
         ax.plot(xs, ys, color="tab:green", marker="^", markersize=6, linewidth=1.2,
-                label="supersampling SS$_N$")
+                label="supersampling SS$_N$ (sample pattern)")
         ss_star = headline.get("ss_star")
         for x, y, v in ss:
             n = v.get("samples")

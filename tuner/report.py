@@ -131,7 +131,8 @@ def at_time(values: dict | None, t):
     return None
 
 
-KIND_NAMES = {"plain": "plain", "ss": "supersampling", "ours": "ours", "dorn": "dorn"}
+KIND_NAMES = {"plain": "plain", "ss": "supersampling", "paper_ss": "paper-style supersampling",
+              "ours": "ours", "dorn": "dorn"}
 
 
 def measured_rows(data: dict) -> list[tuple[str, dict]]:
@@ -142,6 +143,8 @@ def measured_rows(data: dict) -> list[tuple[str, dict]]:
     ss = sorted(data.get("supersampling") or [],
                 key=lambda v: (v.get("samples") is None, v.get("samples") or 0))
     rows += [("ss", v) for v in ss]
+    rows += [("paper_ss", v) for v in sorted(data.get("paper_supersampling") or [],
+                                             key=lambda v: v.get("samples") or 0)]
     rows += [("ours", v) for v in data.get("ours") or []]
     rows += [("dorn", v) for v in data.get("dorn") or []]
     return rows
@@ -364,10 +367,14 @@ def headline_section(data: dict) -> str:
                                           data.get("supersampling") or []
                                           if v.get("samples") is not None},
                 key=lambda n: (_sort_num(n), n))
-    out.append('<table class="speedups"><caption>matched-error speed-up: T(SS_N) / T(the '
-               "fastest variant of ours with error ≤ E(SS_N))</caption><thead><tr><th>N</th>"
-               "<th>SS_N frame ms</th><th>SS_N mean error</th><th>speed-up</th></tr></thead>"
-               "<tbody>")
+    paper = headline.get("paper_speedups") or {}
+    out.append('<table class="speedups"><caption>matched-error speed-up at the error E of '
+               "SS_N (a fixed sample pattern, as a renderer draws it): T(the fastest "
+               "supersampling of either kind with error ≤ E) / T(the fastest variant of ours "
+               "with error ≤ E); paper-style: against SS_N of independent jitters, at its own "
+               "error</caption><thead><tr><th>N</th><th>SS_N frame ms</th>"
+               "<th>SS_N mean error</th><th>speed-up</th><th>paper-style speed-up</th>"
+               "</tr></thead><tbody>")
     for n in ns:
         ss = next((v for v in data.get("supersampling") or [] if str(v.get("samples")) == n),
                   None) or {}
@@ -376,7 +383,8 @@ def headline_section(data: dict) -> str:
         if _num(s) is not None and s >= ORDER_OF_MAGNITUDE:
             cell = f'<span class="good">{cell}</span>'
         out.append(f"<tr><th>{esc(n)}</th><td>{fmt_ms(ss.get('frame_ms'))}</td>"
-                   f"<td>{fmt_err(ss.get('error'))}</td><td>{cell}</td></tr>")
+                   f"<td>{fmt_err(ss.get('error'))}</td><td>{cell}</td>"
+                   f"<td>{fmt_speedup(paper.get(n))}</td></tr>")
     out.append("</tbody></table>")
     out.append(f'<p class="note">{DASH}: not available (no variant of ours reaches E(SS_N), '
                f"or SS_N failed). A speed-up of at least {ORDER_OF_MAGNITUDE:g} is "

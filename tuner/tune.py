@@ -20,6 +20,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Protocol
 
+from shd_lang import patterns
 from shd_lang.diagnostics import InputError
 from shd_lang.fileio import atomic_write
 from shd_lang.rules.lower import lower
@@ -39,6 +40,10 @@ from .search import Progress, Search, SearchConfig
 
 STATE_VERSION = 1
 SS_COUNTS = (2, 4, 8, 16, 32)
+TRUTH_MARGIN = 5  # a ground truth's own error must be at most 1/5 of the smallest error shown
+# the two kinds of supersampling measured: frontier.json key -> (pattern, label suffix)
+SS_KINDS = {"supersampling": (patterns.DEFAULT, ""),
+            "paper_supersampling": ("random", " paper-style")}
 
 
 @dataclass(frozen=True)
@@ -262,7 +267,7 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
         tuning_fronts = {sc.name: archive.frontier(sc.name) for sc in searches}
         with_mc = [r for r in tuning_fronts.get("ours", [])
                    if family_counts(parse_genome(r.genome), problem.space)[0].get("mc")]
-        total = (1 + len(SS_COUNTS) + sum(map(len, tuning_fronts.values()))
+        total = (1 + len(SS_KINDS) * len(SS_COUNTS) + sum(map(len, tuning_fronts.values()))
                  + (len(with_mc) if config.denoise else 0))
         count = iter(range(1, total + 1))
 
@@ -284,11 +289,13 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
             return row
 
         plain = measured("plain", "plain", dag)
-        ss = []
+        ss = {kind: [] for kind in SS_KINDS}
         ss_seed = stream_seed(STREAM_SS, s.frame(s.time_frame, s.paths[0]))
-        for n in SS_COUNTS:
-            prog = supersampled_program(dag, n, ss_seed)
-            ss.append({**measured(f"SS{n}", f"ss{n}", prog), "samples": n})
+        for kind, (pattern, suffix) in SS_KINDS.items():
+            for n in SS_COUNTS:
+                prog = supersampled_program(dag, n, ss_seed, pattern)
+                ss[kind].append({**measured(f"SS{n}{suffix}", f"ss{n}-{pattern}", prog),
+                                 "samples": n, "pattern": pattern})
         fronts = {}
         programs = {}
         for name, front in tuning_fronts.items():
@@ -332,20 +339,34 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
         if denoised:
             fronts["ours"] = fronts["ours"] + denoised
     base = plain["frame_ms"]
-    for row in [plain, *ss, *fronts.get("ours", []), *fronts.get("dorn", [])]:
+    rows = [plain, *ss["supersampling"], *ss["paper_supersampling"], *fronts.get("ours", []),
+            *fronts.get("dorn", [])]
+    for row in rows:
         row["ratio"] = row["frame_ms"] / base if row["frame_ms"] and base else None
+    truth_rmse = {f"p{p} t{t:g}": v for (t, p), v in sorted(h.truth_rmse.items())}
+    smallest = min((r["error"] for r in rows if r["ok"] and r["error"] is not None), default=None)
+    worst = max(truth_rmse.values(), default=None)
+    if worst is not None and smallest is not None and worst > smallest / TRUTH_MARGIN:
+        ui.note(f"warning: the ground truth's own error ({worst:.2g}) is more than 1/"
+                f"{TRUTH_MARGIN} of the smallest error reported ({smallest:.2g}); errors that "
+                f"small are not resolved: use more --truth-samples (now {s.truth_samples})")
     final = {name: _final_frontier(rows) for name, rows in fronts.items()}
     return {"shader": config.shader,
             "scene": {"geometry": config.geometry, "parallax": config.parallax},
             "frame": {"width": s.width, "height": s.height, "times": list(s.times),
                       "time_frame": s.time_frame, "paths": list(s.paths),
-                      "truth_samples": s.truth_samples, "repeats": s.repeats},
+                      "truth_samples": s.truth_samples, "repeats": s.repeats,
+                      "truth_pattern": patterns.DEFAULT, "truth_rmse": truth_rmse,
+                      "smallest_error": smallest,
+                      "truth_resolves": None if worst is None or smallest is None
+                      else worst <= smallest / TRUTH_MARGIN},
             "tuning_set": {"points": config.tuning.points,
                            "truth_samples": config.tuning.truth_samples,
+                           "truth_rmse": problem.truth_rmse,
                            "approximable_nodes": len(problem.space)},
             "machine": machine(), "threads": s.threads,
             "truth_images": {f"{s.time_frame:g}": f"images/truth-t{s.time_frame:g}.png"},
-            "plain": plain, "supersampling": ss,
+            "plain": plain, **ss,
             "ours": final.get("ours", []), "dorn": final.get("dorn", []),
             "tuning_frontier_sizes": sizes,
             "denoised": [{"id": r["id"], "base_id": r["base_id"], "h": r["denoise"]["h"],
@@ -358,7 +379,8 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
                                              if b["id"] == r["base_id"])}
                          for r in fronts.get("ours", []) if "denoise" in r],
             "failures": failures,
-            "headline": headline(final.get("ours", []), final.get("dorn", []), ss)}
+            "headline": headline(final.get("ours", []), final.get("dorn", []),
+                                 ss["supersampling"], ss["paper_supersampling"])}
 
 
 def _trace_nan(harness: FrameHarness, program, source, mask_path: Path, label: str,
@@ -392,10 +414,18 @@ def _final_frontier(rows: list[dict]) -> list[dict]:
     return sorted((r for r in ok if r["id"] in keep), key=lambda r: r["frame_ms"])
 
 
-def headline(ours: list[dict], dorn: list[dict], ss: list[dict]) -> dict:
-    """§9.7: Ours*, Dorn*, SS* and the matched-error speed-ups."""
+def headline(ours: list[dict], dorn: list[dict], ss: list[dict],
+             paper_ss: list[dict] = ()) -> dict:
+    """docs/benchmark.md#frontiers-and-headline-rows: Ours*, Dorn*, SS* and the matched-error speed-ups.
+    `speedups[N]`: at the error of the pattern's SS_N, the time of the supersampling frontier
+    (the fastest supersampling of either kind with at most that error) over the time of the
+    fastest of ours with at most that error. `paper_speedups[N]`: the same against the
+    paper-style (random) SS_N alone."""
     out = {"ours_star": None, "dorn_star": None, "ss_star": None,
-           "speedups": {str(r["samples"]): None for r in ss}}
+           "speedups": {str(r["samples"]): None for r in ss},
+           "paper_speedups": {str(r["samples"]): None for r in paper_ss}}
+    usable = [r for r in [*ss, *paper_ss] if r["ok"] and r["frame_ms"] is not None
+              and r["error"] is not None]
     if ours:
         low = min(r["error"] for r in ours)
         star = min((r for r in ours if r["error"] <= 1.25 * low), key=lambda r: r["frame_ms"])
@@ -406,12 +436,16 @@ def headline(ours: list[dict], dorn: list[dict], ss: list[dict]) -> dict:
                 "samples"]
     if dorn:
         out["dorn_star"] = min(dorn, key=lambda r: r["error"])["id"]
-    for r in ss:
-        if not r["ok"] or r["error"] is None:
-            continue
-        good = [o for o in ours if o["error"] <= r["error"]]
-        if good:
-            fastest = min(good, key=lambda o: o["frame_ms"])
-            out["speedups"][str(r["samples"])] = r["frame_ms"] / fastest["frame_ms"]
-    return out
 
+    def ours_at(error: float) -> float | None:
+        good = [o["frame_ms"] for o in ours if o["error"] <= error]
+        return min(good) if good else None
+
+    for key, rows in (("speedups", ss), ("paper_speedups", paper_ss)):
+        for r in rows:
+            if not r["ok"] or r["error"] is None or ours_at(r["error"]) is None:
+                continue
+            base = r["frame_ms"] if key == "paper_speedups" else \
+                min(u["frame_ms"] for u in usable if u["error"] <= r["error"])
+            out[key][str(r["samples"])] = base / ours_at(r["error"])
+    return out
