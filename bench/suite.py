@@ -49,8 +49,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--size", default="480x320", metavar="WxH",
                    help="frame and tuning-set size (default: 480x320, the protocol)")
     p.add_argument("--size-for", action="append", default=[], metavar="SHADER=WxH",
-                   help="another size for one shader, e.g. bricks=240x160 (its 1000-sample "
-                        "ground truth costs 7 minutes a frame at 480x320)")
+                   help="another size for one shader, e.g. bricks=240x160 (its Gabor noise "
+                        "makes a ground truth of 2 x 1024 samples cost minutes a frame at "
+                        "480x320)")
     p.add_argument("--dry-run", action="store_true", help="list what would run and stop")
     p.add_argument("tune_args", nargs="*", metavar="-- SHD-TUNE-OPTION",
                    help="passed to every shd tune (after --), e.g. -- --population 20")

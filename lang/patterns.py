@@ -12,9 +12,9 @@ those draws as standard normals z (N points x L lanes); lane j's value is mean_j
     sobol       scrambled Sobol points (scipy.stats.qmc), through the inverse normal CDF
     stratified  Latin hypercube jitter (each lane in N strata), through the inverse normal CDF
 
-The table patterns are computed when the program is compiled: TABLES(N) randomised copies of
+The table patterns are computed when the program is compiled: tables(N) randomised copies of
 the N points (each copy a Cranley–Patterson shift of the lattice, or an independent scramble,
-or independent jitter), from a seed of the group's. So every point of every copy is uniform
+or independent jitter), from the program's Monte-Carlo seed. So every point of every copy is uniform
 on the unit cube and every draw is exactly N(0, 1) over the seed: the estimate is unbiased.
 At run time each point (pixel) costs one hash, which picks the copy, one of ROTATIONS angles
 and a sign, and two table loads (the angle's cosine and sine, also computed at compile time,
@@ -123,8 +123,13 @@ def rotations(seed: int) -> np.ndarray:
 
 
 def group_streams(key: str, seed: int) -> tuple[int, int]:
-    """(the per-point decorrelation stream, the tables' seed) of one Monte-Carlo group."""
-    return stream_key(key, -1, seed), stream_key(key, -2, seed)
+    """(the per-point decorrelation stream, the tables' seed) of one Monte-Carlo group. The
+    stream is the group's own; the tables depend on the seed only, so the groups of one
+    program with the same N and lanes share one table (and the C source stays small)."""
+    return stream_key(key, -1, seed), stream_key(_TABLE_KEY, -2, seed)
+
+
+_TABLE_KEY = "7a61b1e57a61b1e5"  # any fixed 16 hex digits: the tables' stream
 
 
 def decorrelation(stream: int, points: np.ndarray, k: int, rot: np.ndarray):

@@ -5,25 +5,25 @@ SHD_EXPORT int shd_abi_version(void) { return 1; }
 SHD_EXPORT int shd_n_varying(void) { return 1; }
 SHD_EXPORT int shd_n_uniform(void) { return 0; }
 SHD_EXPORT int shd_n_outputs(void) { return 2; }
-#ifndef SHD_PATTERN_37B1EE320C72393B
-#define SHD_PATTERN_37B1EE320C72393B
-static const double shd_pattern_37b1ee320c72393b[64] = {
-  0x1.fd18f2d26503bp-1, -0x1.57482fc3945cap+0, -0x1.a672d44943269p-2, 0x1.d1d973990987bp-3,
-  -0x1.106f270bd3265p+0, -0x1.145fbe37fde87p-2, 0x1.78fcc3f02b81cp-2, 0x1.3efa9f2e41dd4p+0,
-  -0x1.12d85028f7a5ep-4, 0x1.2f5f8a0c89773p-1, 0x1.ee4dcc45edfe8p+0, -0x1.85c3f280e88dcp-1,
-  0x1.49d83dba558adp-1, 0x1.2b2a15c5178cbp+1, -0x1.6927dee06bbd6p-1, -0x1.8ef8ff84a7629p-6,
-  -0x1.a20ad421dd8e5p-1, -0x1.b934ecf415f59p-4, 0x1.17054e2dddb8fp-1, 0x1.b7d507ab1e6fcp+0,
-  0x1.989f043ce1d11p+0, -0x1.b88aa16be8841p-1, -0x1.1c696550d20e6p-3, 0x1.04d4471f7497cp-1,
-  -0x1.78aa923e1cf07p-2, 0x1.14af6896d6827p-2, 0x1.1090fdcd3bde7p+0, -0x1.3ed0e72193326p+0,
-  0x1.a7309f2e5a5d5p+0, -0x1.ad5eab925d81dp-1, -0x1.f9fbb86524244p-4, 0x1.0dbc533cb575cp-1,
-  0x1.d7094ffbff4c4p-2, 0x1.749e858b4c5b3p+0, -0x1.da13c784389eep-1, -0x1.779c6199b2e57p-3,
-  -0x1.53ceb645621ecp-3, 0x1.eab8ede38364fp-2, 0x1.81d23e0c22a13p+0, -0x1.ccb491e435c30p-1,
-  -0x1.7fbbf215645dfp-3, 0x1.d29a502df198fp-2, 0x1.71c3788c0e8c2p+0, -0x1.dd26840ca9382p-1,
-  -0x1.5df60256f7204p-1, -0x1.d5d6b2f7fa208p-8, 0x1.54be97fd23bbep-1, 0x1.61b75b034a4f3p+1,
-  0x1.394e79b3f921cp-1, 0x1.061c1e2f3b3dep+1, -0x1.7ac8b082611cap-1, -0x1.a0e24fc2995d3p-5,
-  -0x1.5bebf5f037451p-2, 0x1.30cbe02ecdd8bp-2, 0x1.1cc5f009a8286p+0, -0x1.30a6472d9d60bp+0,
-  0x1.314607a76ee3fp-1, 0x1.f38b0169f8fd4p+0, -0x1.83a40da2e8c0ep-1, -0x1.0613909bbde6cp-4,
-  -0x1.3df80e0fe54d1p+0, -0x1.76fe71675b444p-2, 0x1.164e9ed268d75p-2, 0x1.11419d4da523ap+0,
+#ifndef SHD_PATTERN_31EDD35A48C517EE
+#define SHD_PATTERN_31EDD35A48C517EE
+static const double shd_pattern_31edd35a48c517ee[64] = {
+  0x1.d77c7f380ef81p-3, 0x1.ff5a5e9d8690dp-1, -0x1.559a48cc3f49fp+0, -0x1.a375fb5327191p-2,
+  -0x1.256c7588aa61ap-1, 0x1.5633172c82d17p-4, 0x1.9113fb000da77p-1, -0x1.d5a0f987c2667p+0,
+  -0x1.61209e2db2675p-1, -0x1.8b05de0e68e9bp-7, 0x1.51a11339d486ap-1, 0x1.4b6cb694df8b1p+1,
+  -0x1.48a95e02869b9p+0, -0x1.8baca091c9480p-2, 0x1.025e05bc80d89p-2, 0x1.08e35b3ffb69ap+0,
+  -0x1.0d7e27b8b0753p+0, -0x1.0d695ad8a385cp-2, 0x1.802ffb5e80789p-2, 0x1.42a9b63e6721dp+0,
+  0x1.980bb6577f0dbp-1, -0x1.c88a0f678a4c3p+0, -0x1.1f6f2b83b304ap-1, 0x1.7f278cd2dadc9p-4,
+  0x1.37498ee853190p+0, -0x1.16df40b818750p+0, -0x1.235c89867e2f7p-2, 0x1.699885b3b3167p-2,
+  0x1.b2e05387db381p+0, -0x1.a543ea9874381p-1, -0x1.cbbf0550626e2p-4, 0x1.145a30b46b0a6p-1,
+  0x1.bd872f829b56dp-2, 0x1.64b59db76f6dcp+0, -0x1.ec15cad3d131fp-1, -0x1.a6a697d125fb4p-3,
+  0x1.99ea604a3a74ap-2, 0x1.5052120a80c6fp+0, -0x1.03528f52397d2p+0, -0x1.e9909aa4ad0aep-3,
+  0x1.11a6c656c7948p-3, 0x1.b4b1dce4f3da2p-1, -0x1.9d7512dbbf0bbp+0, -0x1.07de4907d331fp-1,
+  -0x1.5b648cbef6fe7p+0, -0x1.adaab3e8cb436p-2, 0x1.c445ec387eeeep-3, 0x1.f7b3106387861p-1,
+  0x1.6e69197f77ff2p-1, -0x1.1d5bc0f37fb5cp+1, -0x1.44d61b9f6b0e4p-1, 0x1.08d56faa539ebp-5,
+  -0x1.d255c8f1b9bb8p-1, -0x1.62f8cc3b699f0p-3, 0x1.e25afaf46ac25p-2, 0x1.7c19da7d88c57p+0,
+  -0x1.e4fa8e3fada29p-1, -0x1.943fb3954c1cfp-3, 0x1.c7759fd32b6e3p-2, 0x1.6ac2333add144p+0,
+  -0x1.32075cfa5ccdbp-4, 0x1.2ac0505de2790p-1, 0x1.e25150333cb6cp+0, -0x1.8afb0e90b19cbp-1,
 };
 #endif
 
@@ -37,7 +37,7 @@ SHD_EXPORT int shd_eval(int64_t n, const double *restrict varying, const double 
     const double n2 = (double)(point0 + i);
     double n3_sum0 = 0.0, n3_sq0 = 0.0, n3_c0 = 0.0;
     const uint64_t n3_h = shd_mix64((uint64_t)n2 ^ UINT64_C(17415513177940123551));
-    const double *n3_t = shd_pattern_37b1ee320c72393b + (int64_t)(n3_h & UINT64_C(15)) * 4;
+    const double *n3_t = shd_pattern_31edd35a48c517ee + (int64_t)(n3_h & UINT64_C(15)) * 4;
     const double n3_sign = (n3_h & UINT64_C(16)) ? -1.0 : 1.0;
     const double n3_sd0 = sqrt(shd_max(0x1.0000000000000p-2, 0.0));
     for (int64_t s = 0; s < 4; ++s) {
