@@ -300,7 +300,6 @@ class _Emitter:
                          f"{g}_md{k} * {g}_md{k}, {g}_mean{k});")
         return lines
 
-
     def pattern_draws(self, g: str, node: Node, point: str, random: list[int],
                       lines: list[str]) -> dict[int, str]:
         """The standard normal of each random input j at sample s, as a C expression; the

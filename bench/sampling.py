@@ -127,19 +127,19 @@ def report(data: dict, meta: dict) -> str:
     if err:
         lines += ["## Error against N", "",
                   "RMSE after clamping against a ground truth of 2 x "
-                  f"{meta['truth_samples']} lattice samples (its own RMSE in brackets), mean "
+                  f"{meta['truth_samples']} lattice samples (its own RMSE in each heading), mean "
                   f"over {meta['seeds']} independent seeds (pattern copies and per-pixel "
                   "decorrelations); plane, parallax none, path 1, t = 0.4, 480x320.", ""]
         for shader, rows in err.items():
             lines += [f"### {shader} (truth's own RMSE {rows['truth_rmse']:.2g})", "",
                       "| pattern | " + " | ".join(f"SS{n}" for n in ERROR_NS) + " |",
                       "|---|" + "---:|" * len(ERROR_NS)]
+            best = {n: min(per_n[str(n)]["mean"] for per_n in rows["patterns"].values())
+                    for n in ERROR_NS}
             for pattern, per_n in rows["patterns"].items():
-                best = {n: min(rows["patterns"][p][str(n) if str(n) in rows["patterns"][p] else n]
-                               ["mean"] for p in rows["patterns"]) for n in ERROR_NS}
                 cells = []
                 for n in ERROR_NS:
-                    v = per_n[str(n) if str(n) in per_n else n]
+                    v = per_n[str(n)]  # JSON's keys: main() round-trips the measurements
                     c = f"{v['mean']:.4f}"
                     cells.append(f"**{c}**" if v["mean"] == best[n] else c)
                 lines.append(f"| {pattern} | " + " | ".join(cells) + " |")

@@ -56,11 +56,6 @@ def ssf_speedup(data: dict, n: int) -> dict | None:
     return {"n": n, "target": target, "value": t_f / v["frame_ms"], "variant": v["id"]}
 
 
-def ss_time_at(error: float, curve: list[tuple[float, float, int]]) -> tuple[float, bool] | None:
-    """Supersampling's time for `error` on one curve (tuner.pareto.curve_time_at)."""
-    return curve_time_at(error, curve)
-
-
 def speedup(data: dict, n: int, key: str = "supersampling") -> dict | None:
     """The speed-up over one kind of supersampling at the error of its SS_n (see the module
     doc)."""
@@ -72,7 +67,7 @@ def speedup(data: dict, n: int, key: str = "supersampling") -> dict | None:
     if not good:
         return {"n": n, "target": target, "value": None, "variant": None, "bound": False}
     v = min(good, key=lambda r: r["frame_ms"])
-    t_ss, exact = ss_time_at(v["error"], curve)
+    t_ss, exact = curve_time_at(v["error"], curve)
     return {"n": n, "target": target, "value": t_ss / v["frame_ms"], "variant": v["id"],
             "bound": not exact, "strict": next(t for t, _, s in curve if s == n) / v["frame_ms"]}
 

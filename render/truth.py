@@ -52,9 +52,11 @@ def paired(halves: np.ndarray, seconds: float, cached: bool) -> Truth:
     return Truth(0.5 * (halves[0] + halves[1]), own, seconds, cached)
 
 
-def cached_pair(path: Path, compute: Callable[[int], np.ndarray]) -> Truth:
-    """The two estimates cached at `path` (an .npy of both), or computed by compute(0) and
-    compute(1) (independent streams) and cached."""
+def cached_pair(key: str, compute: Callable[[int], np.ndarray]) -> Truth:
+    """The two estimates cached under `key` (one .npy of both; the key is completed with the
+    pattern they are drawn from), or computed by compute(0) and compute(1) (independent
+    streams) and cached."""
+    path = truth_dir() / f"{key}-{patterns.DEFAULT}-pair.npy"
     if path.exists() and not os.environ.get("SHD_NO_CACHE"):
         return paired(np.load(path), 0.0, True)
     start = time.perf_counter()
@@ -67,15 +69,14 @@ def cached_pair(path: Path, compute: Callable[[int], np.ndarray]) -> Truth:
 def ground_truth(dag: Dag, frame: Frame, samples: int = SAMPLES, backend: str = "c",
                  threads: int = 0) -> Truth:
     """The frame's ground truth, from two estimates of `samples` samples each."""
-    key = (f"{program_key(dag)}-{frame.width}x{frame.height}-p{frame.path}-t{frame.time!r}-"
-           f"n{samples}-{patterns.DEFAULT}-pair")
+    key = f"{program_key(dag)}-{frame.width}x{frame.height}-p{frame.path}-t{frame.time!r}-n{samples}"
     threads = threads or os.cpu_count() or 1
 
     def estimate(half: int) -> np.ndarray:
         prog = supersampled_program(dag, samples, stream_seed(STREAM_GT, frame, half))
         return render(prog, frame, backend, threads, warmup=False).image
 
-    return cached_pair(truth_dir() / f"{key}.npy", estimate)
+    return cached_pair(key, estimate)
 
 
 def save_npy(path: Path, array: np.ndarray) -> None:

@@ -13,6 +13,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 import suite  # noqa: E402
 import suite_metrics as m  # noqa: E402
 import suite_summary  # noqa: E402
+from shd_tuner.pareto import curve_time_at  # noqa: E402
 from suite_common import Combo, finished, named_set  # noqa: E402
 
 RESULTS = ROOT / "results" / "tune"
@@ -70,10 +71,10 @@ def test_supersampling_time_is_interpolated_log_log():
     pts = [(n, 10.0 * n, 0.2 / math.sqrt(n)) for n in (2, 4, 8, 16, 32)]
     curve = m.ss_curve(_curve(pts))
     for n in (3.0, 5.5, 11.0, 20.0):
-        t, exact = m.ss_time_at(0.2 / math.sqrt(n), curve)
+        t, exact = curve_time_at(0.2 / math.sqrt(n), curve)
         assert exact and t == pytest.approx(10.0 * n, rel=1e-9)
-    assert m.ss_time_at(0.5, curve) == (20.0, True)  # above the curve: SS2's time
-    t, exact = m.ss_time_at(0.001, curve)
+    assert curve_time_at(0.5, curve) == (20.0, True)  # above the curve: SS2's time
+    t, exact = curve_time_at(0.001, curve)
     assert (t, exact) == (320.0, False)  # below SS32: a lower bound, flagged
 
 

@@ -16,12 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from shd_lang import patterns
 from shd_lang.dag import Dag
 from shd_lang.rules.lower import LowerConfig
 from shd_lang.rules.sampled import estimate_correlations
 from shd_render.frame import SUITE_SEED, sigmas_of, supersampled_program
-from shd_render.truth import SAMPLES, Truth, cached_pair, program_key, truth_dir
+from shd_render.truth import SAMPLES, Truth, cached_pair, program_key
 
 from .genome import GeneSpace
 
@@ -104,7 +103,7 @@ def points_truth(dag: Dag, tuning: TuningSet, points: np.ndarray,
     from shd_backend_c.compile import compile_dag
 
     key = (f"{program_key(dag)}-tune-{tuning.width}x{tuning.height}-p{tuning.path}-"
-           f"n{tuning.points}-s{tuning.truth_samples}-{patterns.DEFAULT}-pair")
+           f"n{tuning.points}-s{tuning.truth_samples}")
 
     def estimate(half: int) -> np.ndarray:
         ss = supersampled_program(dag, tuning.truth_samples,
@@ -113,7 +112,7 @@ def points_truth(dag: Dag, tuning: TuningSet, points: np.ndarray,
         var, uni = bind_points(points, tuning.path, prog.layout)
         return prog.run(var, uni, 0, threads or os.cpu_count() or 1)
 
-    t = cached_pair(truth_dir() / f"{key}.npy", estimate)
+    t = cached_pair(key, estimate)
     return Truth(np.clip(t.image, 0.0, 1.0), t.own_rmse, t.seconds, t.cached)
 
 

@@ -33,7 +33,7 @@ from .dirlock import LOCK_NAME, locked
 from .evaluate import CEvaluator
 from .genome import family_counts, parse_genome
 from .machine import machine
-from .pareto import frontier
+from .pareto import frontier, frontier_time_at
 from .problem import Problem, TuningSet
 from .remeasure import FrameHarness, FrameSettings, Measured
 from .search import Progress, Search, SearchConfig
@@ -339,12 +339,13 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
         if denoised:
             fronts["ours"] = fronts["ours"] + denoised
     base = plain["frame_ms"]
-    rows = [plain, *ss["supersampling"], *ss["paper_supersampling"], *fronts.get("ours", []),
-            *fronts.get("dorn", [])]
-    for row in rows:
+    every = [plain, *ss["supersampling"], *ss["paper_supersampling"], *fronts.get("ours", []),
+             *fronts.get("dorn", [])]
+    for row in every:
         row["ratio"] = row["frame_ms"] / base if row["frame_ms"] and base else None
     truth_rmse = {f"p{p} t{t:g}": v for (t, p), v in sorted(h.truth_rmse.items())}
-    smallest = min((r["error"] for r in rows if r["ok"] and r["error"] is not None), default=None)
+    smallest = min((r["error"] for r in every if r["ok"] and r["error"] is not None),
+                   default=None)
     worst = max(truth_rmse.values(), default=None)
     if worst is not None and smallest is not None and worst > smallest / TRUTH_MARGIN:
         ui.note(f"warning: the ground truth's own error ({worst:.2g}) is more than 1/"
@@ -417,15 +418,16 @@ def _final_frontier(rows: list[dict]) -> list[dict]:
 def headline(ours: list[dict], dorn: list[dict], ss: list[dict],
              paper_ss: list[dict] = ()) -> dict:
     """docs/benchmark.md#frontiers-and-headline-rows: Ours*, Dorn*, SS* and the matched-error speed-ups.
-    `speedups[N]`: at the error of the pattern's SS_N, the time of the supersampling frontier
-    (the fastest supersampling of either kind with at most that error) over the time of the
-    fastest of ours with at most that error. `paper_speedups[N]`: the same against the
-    paper-style (random) SS_N alone."""
+    `speedups[N]`: at the error E of the pattern's SS_N, the time of the supersampling
+    frontier at E (the faster kind of supersampling there, each curve interpolated log-log:
+    pareto.frontier_time_at) over the time of the fastest of ours with error at most E.
+    `paper_speedups[N]`: paper-style (random) SS_N's time over ours at its error."""
     out = {"ours_star": None, "dorn_star": None, "ss_star": None,
            "speedups": {str(r["samples"]): None for r in ss},
            "paper_speedups": {str(r["samples"]): None for r in paper_ss}}
-    usable = [r for r in [*ss, *paper_ss] if r["ok"] and r["frame_ms"] is not None
-              and r["error"] is not None]
+    curves = [[(r["frame_ms"], r["error"], r["samples"]) for r in rows if r["ok"]
+               and r["frame_ms"] is not None and r["error"] is not None]
+              for rows in (ss, paper_ss)]
     if ours:
         low = min(r["error"] for r in ours)
         star = min((r for r in ours if r["error"] <= 1.25 * low), key=lambda r: r["frame_ms"])
@@ -446,6 +448,6 @@ def headline(ours: list[dict], dorn: list[dict], ss: list[dict],
             if not r["ok"] or r["error"] is None or ours_at(r["error"]) is None:
                 continue
             base = r["frame_ms"] if key == "paper_speedups" else \
-                min(u["frame_ms"] for u in usable if u["error"] <= r["error"])
+                frontier_time_at(r["error"], curves)[0]
             out[key][str(r["samples"])] = base / ours_at(r["error"])
     return out
