@@ -15,8 +15,9 @@ the -o directory this writes:
 - `overview.png`: one small time-error panel per combination (x: frame time / plain, y: error,
   both log): our frontier and Dorn's as step lines, the supersampling points labelled with
   their sample count, the plain point, and markers on Ours* and Dorn*.
-- `speedups.png`: per combination, the speed-up over supersampling at the errors of SS4, SS8
-  and SS16 (suite_metrics.speedup), log scale, reference lines at 1x, 5x and 10x.
+- `speedups.png`: per combination, the speed-up over the supersampling frontier at the errors
+  of SS4, SS8 and SS16 (suite_metrics.ssf_speedup, the summary's SSF_N), log scale, reference
+  lines at 1x, 5x and 10x.
 - `plots/<slug>.png`: a copy of each combination's time_error.png.
 
 Every file is written under a temporary name and moved into place, so a figure that already
@@ -515,15 +516,15 @@ def overview_figure(results: list[Result]) -> Figure:
 # speed-ups
 
 def speedup_values(data: dict) -> dict[int, tuple[float | None, bool]]:
-    """For SS4/8/16: (speed-up or None, whether it is only a lower bound)."""
+    """For SS4/8/16: (the speed-up against the supersampling frontier at SS_N's error, the
+    headline's SSF_N, or None; whether it is only a lower bound, which SSF never is)."""
     out = {}
     for n in suite_metrics.SPEEDUP_AT:
         try:
-            s = suite_metrics.speedup(data, n)
+            s = suite_metrics.ssf_speedup(data, n)
         except (KeyError, TypeError, ValueError, ZeroDivisionError):
             s = None
-        value = s.get("value") if s else None
-        out[n] = (value, bool(s and s.get("bound")))
+        out[n] = (s.get("value") if s else None, False)
     return out
 
 
@@ -576,7 +577,8 @@ def speedups_figure(results: list[Result]) -> Figure:
                        ha="right" if len(results) > 3 else "center", fontsize=7)
     ax.set_ylabel("speed-up over supersampling (log)", fontsize=8)
     ax.tick_params(axis="y", labelsize=7)
-    ax.set_title("Speed-up over supersampling at the error of SS4, SS8, SS16", fontsize=9)
+    ax.set_title("Speed-up over the supersampling frontier (the faster of pattern and "
+                 "independent-jitter supersampling) at the error of SS4, SS8, SS16", fontsize=9)
     handles = [Patch(color=c, label=f"at SS{n}'s error") for n, c in SS_BAR_COLOURS.items()]
     handles += [Patch(facecolor="0.7", edgecolor="0.2", hatch="xx",
                       label="≥: below SS32's error (lower bound)"),
