@@ -10,44 +10,10 @@ from typing import Mapping
 
 import numpy as np
 
+from .binding import bind_values
 from .dag import Dag
-from .diagnostics import InputError
 from .ops import OPS
 from .patterns import draws
-
-
-def bind_inputs(dag: Dag, inputs: Mapping[str, object], n: int | None = None) -> tuple[dict, int]:
-    """Check and broadcast input values; returns ({(name, lane): array}, N)."""
-    missing = [d.name for d in dag.inputs if d.name not in inputs]
-    if missing:
-        raise InputError(f"no value for input(s) {', '.join(missing)} of '{dag.entry}'")
-    unknown = sorted(set(inputs) - {d.name for d in dag.inputs})
-    if unknown:
-        names = ", ".join(d.name for d in dag.inputs) or "none"
-        raise InputError(f"'{dag.entry}' has no parameter named {', '.join(unknown)} "
-                         f"(its parameters: {names})")
-    arrays = {}
-    for d in dag.inputs:
-        a = np.asarray(inputs[d.name], dtype=np.float64)
-        lanes = d.type.lanes
-        if lanes == 1 and a.ndim <= 1:
-            a = a.reshape(1, -1)
-        elif a.ndim == 1 and a.shape[0] == lanes:
-            a = a.reshape(lanes, 1)
-        if a.ndim != 2 or a.shape[0] != lanes:
-            raise InputError(f"input '{d.name}' is a {d.type} and needs {lanes} value"
-                             f"{'s' if lanes > 1 else ''}, got shape {np.shape(inputs[d.name])}")
-        arrays[d.name] = a
-    sizes = {a.shape[1] for a in arrays.values()} - {1}
-    if len(sizes) > 1:
-        raise InputError(f"inputs have different numbers of points: {sorted(sizes)}")
-    n = n or (sizes.pop() if sizes else 1)
-    out = {}
-    for d in dag.inputs:
-        a = np.broadcast_to(arrays[d.name], (d.type.lanes, n))
-        for i in range(d.type.lanes):
-            out[(d.name, i)] = np.ascontiguousarray(a[i])
-    return out, n
 
 
 def run_nodes(dag: Dag, bound: dict, n: int) -> dict[str, object]:
@@ -62,11 +28,11 @@ def run_nodes(dag: Dag, bound: dict, n: int) -> dict[str, object]:
                     values[nid] = np.arange(n, dtype=np.float64)
                 else:
                     values[nid] = bound[node.attrs]
-            elif node.op == "mc":
+            elif OPS[node.op].group:
                 values[nid] = _run_mc(dag, node, [values[a] for a in node.args], n)
-            elif node.op in ("mc_mean", "mc_var"):
+            elif OPS[node.op].moment:
                 group = values[node.args[0]]
-                values[nid] = group[0 if node.op == "mc_mean" else 1][node.attrs[0]]
+                values[nid] = group[OPS[node.op].moment][node.attrs[0]]
             else:
                 values[nid] = OPS[node.op].fn(*(values[a] for a in node.args))
     return values
@@ -105,7 +71,7 @@ def _run_mc(dag: Dag, node, args: list, n: int):
         m, var = mc_moments(v)
         means.append(m)
         variances.append(var)
-    return means, variances
+    return {"mean": means, "var": variances}
 
 
 def mc_moments(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -128,7 +94,7 @@ def mc_moments(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def evaluate(dag: Dag, inputs: Mapping[str, object], n: int | None = None) -> np.ndarray:
     """Evaluate the DAG's output lanes at N points: an array of shape (lanes, N)."""
-    bound, n = bind_inputs(dag, inputs, n)
+    bound, n = bind_values(dag, inputs, n)
     values = run_nodes(dag, bound, n)
     if not dag.outputs:
         return np.zeros((0, n))

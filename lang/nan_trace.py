@@ -16,7 +16,9 @@ import numpy as np
 
 from .dag import Dag, NodeId
 from .diagnostics import Span
-from .interp import bind_inputs, mc_bindings, run_nodes
+from .binding import bind_values
+from .interp import mc_bindings, run_nodes
+from .ops import OPS
 
 CHUNK = 4096  # points traced at once (a Monte-Carlo body runs samples x as many)
 
@@ -85,7 +87,7 @@ def trace(dag: Dag, inputs: Mapping[str, object], n: int | None = None,
     """Trace the bad outputs of `dag` at the given points. `point_index` gives each point's
     index in the full frame or batch (a Monte-Carlo group's random stream depends on it),
     when the points are a subset; by default 0..n-1."""
-    bound, n = bind_inputs(dag, inputs, n)
+    bound, n = bind_values(dag, inputs, n)
     index = np.arange(n, dtype=np.float64) if point_index is None \
         else np.asarray(point_index, dtype=np.float64)
     found: dict[NodeId, Origin] = {}
@@ -150,7 +152,7 @@ def _blame(dag: Dag, values: dict, blame: dict, n: int, at: tuple = ()):
         if m is None or not m.any():
             continue
         node = dag.nodes[nid]
-        if node.op in ("mc_mean", "mc_var"):
+        if OPS[node.op].moment:
             g = node.args[0]
             blame[g] = blame.get(g, np.zeros(n, bool)) | m
             continue
@@ -171,7 +173,7 @@ def _blame(dag: Dag, values: dict, blame: dict, n: int, at: tuple = ()):
             origin &= ~hit
         if not origin.any():
             continue
-        if node.op == "mc":
+        if OPS[node.op].group:
             yield from _blame_group(dag, nid, values, origin, n, at + (order[nid],))
             continue
         nan = int(np.isnan(np.broadcast_to(values[nid], (n,))[origin]).sum())

@@ -67,7 +67,7 @@ def _unit_points(pattern: str, n: int, lanes: int, rng: np.random.Generator) -> 
         base = (i * steps[None, :] + np.r_[0.5 / n, np.zeros(lanes - 1)][None, :]) % 1.0
         return (base + rng.random(lanes)[None, :]) % 1.0
     if pattern == "sobol":
-        from scipy.stats import qmc  # optional: only this pattern needs scipy
+        from scipy.stats import qmc  # an optional dependency: only this pattern needs it
 
         with warnings.catch_warnings():  # balance needs n a power of 2; any n is still uniform
             warnings.simplefilter("ignore", UserWarning)

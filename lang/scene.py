@@ -14,7 +14,9 @@ surface_uv, surface_normal, surface_tangent, surface_binormal, surface_viewer an
 surface_light, each taking (float x, float y, float t, float path). A parallax mapping is a
 module `parallax/NAME` defining parallax_uv and parallax_normal, each taking
 (vec2 uv, vec3 N, vec3 Ts, vec3 Bs, vec3 V, float t) with Ts, Bs the dual frame vectors.
-Everything is inlined; whatever the shader does not ask for is pruned from the DAG.
+Everything is inlined; whatever the shader does not ask for is pruned from the DAG. The
+program comes with its binding (shd_lang.binding): x and y per pixel, each Gaussian with
+sigma 0.5 px; t and path per-frame uniforms.
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import syntax as S
-from .dag import Dag
+from .binding import Binding, Bound
 from .diagnostics import CompileError, Diagnostic, Note, Span
 from .loader import STDLIB, load_program, read_source
 from .typecheck import build_dag
@@ -32,8 +34,6 @@ PARALLAX = ("none", "bumps", "ripples")
 SHADE_PARAMS = {"position": ("vec3", "P"), "uv": ("vec2", "uv"), "normal": ("vec3", "N"),
                 "tangent": ("vec3", "T"), "binormal": ("vec3", "B"), "light": ("vec3", "L"),
                 "viewer": ("vec3", "V"), "time": ("float", "t")}
-RANDOM_INPUTS = ("x", "y")
-PIXEL_SIGMA = 0.5
 
 
 @dataclass(frozen=True)
@@ -103,8 +103,9 @@ vec3 main(float x, float y, float t, float path) {{
 '''
 
 
-def compile_scene(shader_path: str | Path, scene: Scene) -> Dag:
-    """The program of `shader_path` bound to `scene`: main(x, y, t, path) -> vec3."""
+def compile_scene(shader_path: str | Path, scene: Scene) -> Bound:
+    """The program of `shader_path` bound to `scene`, main(x, y, t, path) -> vec3, with the
+    pixel binding."""
     scene.validate()
     shader_path = Path(shader_path)
     text = read_source(shader_path)
@@ -116,4 +117,4 @@ def compile_scene(shader_path: str | Path, scene: Scene) -> Dag:
         raise CompileError(exc.diagnostics, sources) from None
     name = f"<scene {scene.geometry}/{scene.parallax}>"
     modules, sources = load_program(driver, name, sources)
-    return build_dag(modules, "main", sources)
+    return Bound(build_dag(modules, "main", sources), Binding.pixels())

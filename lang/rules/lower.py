@@ -19,18 +19,18 @@ from typing import Mapping
 import numpy as np
 
 from .. import patterns
+from ..binding import checked_sigmas, random_nodes
 from ..dag import Dag, DagBuilder, Node, NodeId
 from ..diagnostics import CompileError, Diagnostic, InternalError, Note
 from ..frag import F, add, fmax, mul, sqrt, where
+from ..passes.ad import gradients
 from . import registry
 from .mc import build_region, mc_groups
-from .schedule import RuleChoice, Schedule
+from .sampled import estimate_correlations
+from .schedule import MC, RuleChoice, Schedule
 from .stat import NodeCtx, Stat
 
 TINY_VAR = 1e-300  # sigma < 1e-150 counts as zero
-FALLBACK = {"gaussian": ("gaussian", "box", "exact"), "dorn": ("dorn", "exact"),
-            "box": ("box", "gaussian", "exact"), "tent": ("tent", "box", "gaussian", "exact"),
-            "truncated": ("truncated", "tent", "box", "gaussian", "exact")}
 
 
 @dataclass(frozen=True)
@@ -67,7 +67,7 @@ class Lowerer:
         self.dag, self.schedule, self.config = dag, schedule, config
         self.b = DagBuilder()
         self.errors: list[Diagnostic] = []
-        self.sigmas = self._check_sigmas(sigmas)
+        self.sigmas = checked_sigmas(dag, sigmas)
         self.random_lanes: list[tuple[str, int, float]] = [
             (name, i, s) for name, ss in self.sigmas.items() for i, s in enumerate(ss) if s > 0]
         self.stats: dict[NodeId, Stat] = {}
@@ -76,29 +76,14 @@ class Lowerer:
         self._rho_cache: dict[tuple, float] | None = None
         self.regions: dict[str, Dag] = {}  # mc group bodies by region key
 
-    def _check_sigmas(self, sigmas) -> dict[str, tuple[float, ...]]:
-        out = {}
-        names = {d.name: d for d in self.dag.inputs}
-        for name, value in sigmas.items():
-            if name not in names:
-                raise CompileError([Diagnostic(f"'{self.dag.entry}' has no parameter '{name}' "
-                                               "to give a sigma", None)])
-            lanes = names[name].type.lanes
-            vals = tuple(float(v) for v in np.broadcast_to(np.asarray(value, float), (lanes,)))
-            if any(not math.isfinite(v) or v < 0 for v in vals):
-                raise CompileError([Diagnostic(f"sigma of '{name}' must be finite and >= 0, got "
-                                               f"{', '.join(map(str, vals))}", None)])
-            out[name] = vals
-        return out
-
     # ---- choosing a rule -------------------------------------------------------------------
     def resolve(self, nid: NodeId, node: Node) -> tuple[RuleChoice, registry.RuleDef | None]:
         choice, explicit = self.schedule.choice(nid)
-        if choice.name == "mc" and self.config.any_mc_size:
+        if choice.name == MC and self.config.any_mc_size:
             n = choice.param("n", "8")
             if n.isdigit() and int(n) >= 1 and [k for k, _ in choice.params] in ([], ["n"]):
-                return choice, registry.get(node.op, "mc")
-        names = [choice.name] if explicit else list(FALLBACK.get(choice.name, (choice.name,)))
+                return choice, registry.get(node.op, MC)
+        names = [choice.name] if explicit else list(registry.fallbacks(choice.name))
         for name in names:
             rdef = registry.get(node.op, name)
             if rdef is None:
@@ -129,19 +114,17 @@ class Lowerer:
     # ---- correlations ------------------------------------------------------------------------
     def grad(self, nid: NodeId) -> tuple[F | float, ...]:
         """Forward-mode gradient of an unsmoothed node w.r.t. the random input lanes."""
-        from ..passes.ad import gradients
-
         if nid not in self._grads:
             self._grads.update(gradients(self.dag, self.b, self.random_lanes, upto=nid,
                                          known=self._grads))
         return self._grads[nid]
 
     def covariance(self, ctx: NodeCtx, i: int, j: int, rho: str) -> F | float:
-        a, c = ctx.args[i], ctx.args[j]
-        if not (a.random and c.random):
+        lhs, rhs = ctx.args[i], ctx.args[j]
+        if not (lhs.random and rhs.random):
             return 0.0
         if ctx.node.args[i] == ctx.node.args[j]:
-            return a.var
+            return lhs.var
         if rho == "zero":
             return 0.0
         if rho == "affine":
@@ -157,14 +140,12 @@ class Lowerer:
             else:
                 den = den if isinstance(den, F) else F(self.b, self.b.const(den))
                 r = where(den > 0.0, num / sqrt(fmax(den, 1e-300)), 0.0)
-            return r * a.sigma * c.sigma
+            return r * lhs.sigma * rhs.sigma
         if rho == "sampled":
-            return self.sampled_rho(ctx.nid, i, j) * a.sigma * c.sigma
+            return self.sampled_rho(ctx.nid, i, j) * lhs.sigma * rhs.sigma
         raise InternalError(f"unknown rho {rho!r}")
 
     def sampled_rho(self, nid: NodeId, i: int, j: int) -> float:
-        from .sampled import estimate_correlations
-
         if self._rho_cache is None:
             if self.config.rho_table is not None:
                 self._rho_cache = dict(self.config.rho_table)
@@ -180,26 +161,20 @@ class Lowerer:
     def run(self) -> Smoothed:
         dag, b = self.dag, self.b
         for nid, node in dag.nodes.items():  # the unsmoothed program, for plain values and AD
-            b._intern(node, dag.spans.get(nid))
+            b.add(node, dag.spans.get(nid))
         stale = sorted(set(self.schedule.choices) - set(dag.nodes))
         if stale:
             self.errors.append(Diagnostic(
                 f"the schedule names {len(stale)} node id(s) that are not in this program "
                 f"(e.g. {stale[0]}): was it saved for another program or entry?", None,
                 (Note("'shd dag FILE' lists the node ids of a program"),)))
-        chosen: dict[NodeId, tuple[RuleChoice, registry.RuleDef | None]] = {}
-        random: set[NodeId] = set()
-        for nid, node in dag.nodes.items():
-            if node.op == "input":
-                name, lane = node.attrs
-                if self.sigmas.get(name, (0.0,) * (lane + 1))[lane] > 0:
-                    random.add(nid)
-            elif any(a in random for a in node.args):
-                random.add(nid)
-                chosen[nid] = self.resolve(nid, node)
+        random = random_nodes(dag, self.sigmas)
+        chosen: dict[NodeId, tuple[RuleChoice, registry.RuleDef | None]] = {
+            nid: self.resolve(nid, node) for nid, node in dag.nodes.items()
+            if nid in random and node.op != "input"}
         if self.errors:
             raise CompileError(self.errors, dag.sources)
-        mc_n = {nid: int(c.param("n", "8")) for nid, (c, d) in chosen.items() if c.name == "mc"}
+        mc_n = {nid: int(c.param("n", "8")) for nid, (c, d) in chosen.items() if c.name == MC}
         groups = mc_groups(dag, mc_n)
         for unit in self._units(groups):
             if isinstance(unit, int):
@@ -283,12 +258,12 @@ class Lowerer:
         args.append(b.input("#point", 0))
         self.regions[key] = body
         attrs = (key, n, self.config.seed, flags, self.config.pattern)
-        gnode = b._intern(Node("mc", tuple(args), "g", attrs), None)
+        gnode = b.add(Node("mc", tuple(args), "g", attrs))
         for k, nid in enumerate(needed):
-            mean = b._intern(Node("mc_mean", (gnode,), "f", (k,)), None)  # bools: probabilities
-            var = b._intern(Node("mc_var", (gnode,), "f", (k,)), None)
+            mean = b.add(Node("mc_mean", (gnode,), "f", (k,)))  # bools: probabilities
+            var = b.add(Node("mc_var", (gnode,), "f", (k,)))
             self.stats[nid] = Stat(F(b, mean), F(b, var))
-        self.rules_used["mc"] = self.rules_used.get("mc", 0) + len(members)
+        self.rules_used[MC] = self.rules_used.get(MC, 0) + len(members)
 
     def _apply(self, nid: NodeId, node: Node, choice: RuleChoice, rdef) -> Stat:
         args = [self._as_float(self.stats[a]) for a in node.args]
@@ -323,5 +298,4 @@ def total(terms: list) -> F | float:
 def lower(dag: Dag, schedule: Schedule, sigmas: Mapping[str, object],
           config: LowerConfig = LowerConfig()) -> Smoothed:
     """Smooth `dag` under `schedule`; `sigmas` names the random inputs (see module doc)."""
-    registry._load()
     return Lowerer(dag, schedule, sigmas, config).run()
