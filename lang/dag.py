@@ -87,7 +87,9 @@ class DagBuilder:
         # key with attributes could hold -0.0 or NaN, which tuples compare as 0.0 or never).
         self._ids: dict[tuple, NodeId] = {}
 
-    def _intern(self, node: Node, span: Span | None) -> NodeId:
+    def add(self, node: Node, span: Span | None = None) -> NodeId:
+        """`node` (already built, e.g. copied from another DAG) as this DAG's node: its
+        structural id, the existing node's if an equal one is there."""
         if node.attrs:
             nid = node_key(node.op, node.args, node.kind, node.attrs)
         else:
@@ -103,10 +105,10 @@ class DagBuilder:
         return nid
 
     def const(self, value: float | bool, kind: str = "f", span: Span | None = None) -> NodeId:
-        return self._intern(Node("const", (), kind, (float(value),)), span)
+        return self.add(Node("const", (), kind, (float(value),)), span)
 
     def input(self, name: str, lane: int, kind: str = "f", span: Span | None = None) -> NodeId:
-        return self._intern(Node("input", (), kind, (name, lane)), span)
+        return self.add(Node("input", (), kind, (name, lane)), span)
 
     def node(self, nid: NodeId) -> Node:
         return self.nodes[nid]
@@ -130,11 +132,29 @@ class DagBuilder:
             if want == "f" and got == "b":
                 raise InternalError(f"{opname}: argument kind {got}, expected {want}")
         kind = kinds[1] if row.result == "T" else row.result
-        return self._intern(Node(opname, args, kind), span)
+        return self.add(Node(opname, args, kind), span)
 
     def finish(self, inputs, outputs, out_type, entry, sources, regions=None) -> Dag:
-        from .passes.prune import prune
-
+        """The DAG of `outputs`, pruned (see `prune`)."""
         dag = Dag(dict(self.nodes), tuple(inputs), tuple(outputs), out_type,
                   dict(self.spans), entry, sources, dict(regions or {}))
         return prune(dag)
+
+
+def prune(dag: Dag) -> Dag:
+    """Drop nodes the outputs do not reach. Assumes: `dag.nodes` is in topological order.
+    Guarantees: the same outputs and inputs, the same relative order of the kept nodes,
+    spans only for kept nodes, regions only of kept groups. Input nodes of declared
+    parameters are kept even when unused, so every parameter can be bound."""
+    live = set(dag.outputs)
+    for decl in dag.inputs:
+        live.update(decl.lanes)
+    for nid in reversed(list(dag.nodes)):
+        if nid in live:
+            live.update(dag.nodes[nid].args)
+    nodes = {nid: n for nid, n in dag.nodes.items() if nid in live}
+    spans = {nid: s for nid, s in dag.spans.items() if nid in live}
+    keys = {n.attrs[0] for n in nodes.values() if OPS[n.op].group}
+    regions = {k: r for k, r in dag.regions.items() if k in keys}
+    return Dag(nodes, dag.inputs, dag.outputs, dag.out_type, spans, dag.entry, dag.sources,
+               regions)

@@ -17,7 +17,7 @@ from .types import BOOL, BY_NAME, FLOAT, INT, Type, int_fits, is_floaty, vec_of
 from .values import ERR, Value, as_float, int_value, is_constant, lanewise
 
 if TYPE_CHECKING:
-    from .typecheck import Frame, Checker
+    from .typecheck import CallFrame, Checker
 
 _ARITH = {"+": "add", "-": "sub", "*": "mul", "/": "div"}
 _COMPARE = {"<": "lt", "<=": "le", ">": "gt", ">=": "ge"}
@@ -53,7 +53,7 @@ class ExprChecker:
         self.c = checker
         self.b = checker.b
 
-    def eval(self, root: S.Expr, frame: "Frame") -> Value:
+    def eval(self, root: S.Expr, frame: "CallFrame") -> Value:
         if self.c.out_of_steps:
             return ERR
         out: list[Value] = []
@@ -80,7 +80,7 @@ class ExprChecker:
     def err(self, msg: str, span: Span | None, *notes: Note, value_dependent=False) -> Value:
         return self.c.error(msg, span, *notes, value_dependent=value_dependent)
 
-    def combine(self, e: S.Expr, args: list[Value], frame: "Frame") -> Value:
+    def combine(self, e: S.Expr, args: list[Value], frame: "CallFrame") -> Value:
         b = self.b
         match e:
             case S.Num(value=v, is_int=True):

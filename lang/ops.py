@@ -3,8 +3,12 @@
 A row holds the op's name, its argument and result kinds ("f" float lane, "b" bool lane,
 "T" whatever kind the matching branch has), its numpy meaning (double precision, elementwise;
 bool lanes are 0.0/1.0), its partial derivatives (for the rules that need gradients), whether
-it is internal, and its C expression. The numpy meaning *is* the language's semantics; the C
-backend is tested against it. Where an op is undefined is known by the rules that care (the
+it is internal, its C expression and its cost (in adds, which decides when the C backend
+branches around work). The numpy meaning *is* the language's semantics; the C
+backend is tested against it. Three internal rows are structural: a Monte-Carlo group `mc`
+(its body runs on many draws per point: lang/rules/mc.py) and `mc_mean`, `mc_var`, which
+read one output's moment of a group; the interpreter and the C backend evaluate them by their
+`group` and `moment` columns. Where an op is undefined is known by the rules that care (the
 compact-kernel rules' distance to the nearest undefined point, lang/rules/compact.py).
 
 Degenerate cases are defined here, not left to the platform:
@@ -27,6 +31,8 @@ from typing import Callable
 
 import numpy as np
 
+from . import gabor
+
 Array = np.ndarray
 
 
@@ -41,10 +47,18 @@ class Op:
     d: Callable | None = None
     internal: bool = False  # only used inside smoothed programs; not a language builtin
     c: str | None = None  # C expression, {0}, {1}, ... for the arguments (backend_c/prelude.h)
+    cost: int = 1  # rough cost of one evaluation, in adds
+    group: bool = False  # a Monte-Carlo group: any number of arguments, a body of its own
+    moment: str | None = None  # "mean" or "var": reads that moment of its group argument
 
     @property
     def arity(self) -> int:
         return len(self.args)
+
+    @property
+    def sampling(self) -> bool:
+        """A Monte-Carlo group or one of its moments: per point by construction."""
+        return self.group or self.moment is not None
 
 
 def _b(x: Array) -> Array:
@@ -100,40 +114,40 @@ _ROWS: list[Op] = [
        c="({0} * {1})"),
     Op("div", ("f", "f"), "f", np.divide,
        d=lambda i, a, o: 1.0 / a[1] if i == 0 else -o / a[1],
-       c="({0} / {1})"),
+       cost=8, c="({0} / {1})"),
     Op("sin", ("f",), "f", np.sin, d=lambda i, a, o: a[0].ap("cos"),
-       c="sin({0})"),
+       cost=8, c="sin({0})"),
     Op("cos", ("f",), "f", np.cos, d=lambda i, a, o: -a[0].ap("sin"),
-       c="cos({0})"),
+       cost=8, c="cos({0})"),
     Op("tan", ("f",), "f", np.tan, d=lambda i, a, o: 1.0 + o * o,
-       c="tan({0})"),
+       cost=8, c="tan({0})"),
     Op("asin", ("f",), "f", np.arcsin,
        d=lambda i, a, o: ((1.0 - a[0]) * (1.0 + a[0])).ap("inversesqrt"),
-       c="asin({0})"),
+       cost=8, c="asin({0})"),
     Op("acos", ("f",), "f", np.arccos,
        d=lambda i, a, o: -((1.0 - a[0]) * (1.0 + a[0])).ap("inversesqrt"),
-       c="acos({0})"),
+       cost=8, c="acos({0})"),
     Op("atan", ("f",), "f", np.arctan, d=lambda i, a, o: 1.0 / (1.0 + a[0] * a[0]),
-       c="atan({0})"),
+       cost=8, c="atan({0})"),
     Op("atan2", ("f", "f"), "f", np.arctan2,  # atan(y, x): the angle of (x, y)
        d=lambda i, a, o: (a[1] if i == 0 else -a[0]) / (a[0] * a[0] + a[1] * a[1]),
-       c="atan2({0}, {1})"),
+       cost=8, c="atan2({0}, {1})"),
     Op("exp", ("f",), "f", np.exp, d=lambda i, a, o: o,
-       c="exp({0})"),
+       cost=8, c="exp({0})"),
     Op("exp2", ("f",), "f", np.exp2, d=lambda i, a, o: o * LN2,
-       c="exp2({0})"),
+       cost=8, c="exp2({0})"),
     Op("log", ("f",), "f", np.log, d=lambda i, a, o: 1.0 / a[0],
-       c="log({0})"),
+       cost=8, c="log({0})"),
     Op("log2", ("f",), "f", np.log2, d=lambda i, a, o: 1.0 / (a[0] * LN2),
-       c="log2({0})"),
+       cost=8, c="log2({0})"),
     Op("sqrt", ("f",), "f", np.sqrt, d=lambda i, a, o: 0.5 / o,
-       c="sqrt({0})"),
+       cost=8, c="sqrt({0})"),
     Op("inversesqrt", ("f",), "f", lambda x: 1.0 / np.sqrt(x),
        d=lambda i, a, o: -0.5 * o / a[0],
-       c="(1.0 / sqrt({0}))"),
+       cost=8, c="(1.0 / sqrt({0}))"),
     Op("pow", ("f", "f"), "f", np.power,
        d=lambda i, a, o: (a[1] * a[0].ap("pow", a[1] - 1.0)) if i == 0 else o * a[0].ap("log"),
-       c="pow({0}, {1})"),
+       cost=8, c="pow({0}, {1})"),
     Op("abs", ("f",), "f", np.abs, d=lambda i, a, o: a[0].ap("sign"),
        c="fabs({0})"),
     Op("sign", ("f",), "f", np.sign, d=lambda i, a, o: 0.0,
@@ -146,7 +160,7 @@ _ROWS: list[Op] = [
        c="shd_fract({0})"),
     Op("mod", ("f", "f"), "f", _mod,
        d=lambda i, a, o: 1.0 if i == 0 else -(a[0] / a[1]).ap("floor"),
-       c="shd_mod({0}, {1})"),
+       cost=8, c="shd_mod({0}, {1})"),
     Op("min", ("f", "f"), "f", _min,
        d=lambda i, a, o: _sel(a[1] < a[0], 0.0 if i == 0 else 1.0, 1.0 if i == 0 else 0.0),
        c="shd_min({0}, {1})"),
@@ -193,33 +207,36 @@ _ROWS: list[Op] = [
        d=lambda i, a, o: 0.0 if i == 0 else _sel(a[0], 1.0 if i == 1 else 0.0,
                                                  0.0 if i == 1 else 1.0),
        c="({0} != 0.0 ? {1} : {2})"),
-    Op("gabor", ("f", "f"), "f", lambda u, v: _gabor().gabor(u, v),  # Gabor noise, sd about 1/3
+    Op("gabor", ("f", "f"), "f", lambda u, v: gabor.gabor(u, v),  # Gabor noise, sd about 1/3
        d=lambda i, a, o: a[0].ap("gabor_du" if i == 0 else "gabor_dv", a[1]),
-       c="shd_gabor_eval({0}, {1}, 0.0, 0.0, 0)"),
+       cost=200, c="shd_gabor_eval({0}, {1}, 0.0, 0.0, 0)"),
     # Internal ops: rules build smoothed programs out of these; no language builtin is one.
-    Op("gabor_du", ("f", "f"), "f", lambda u, v: _gabor().gabor_d(u, v, 0),
-       internal=True, d=lambda i, a, o: 0.0, c="shd_gabor_eval({0}, {1}, 0.0, 0.0, 1)"),
-    Op("gabor_dv", ("f", "f"), "f", lambda u, v: _gabor().gabor_d(u, v, 1),
-       internal=True, d=lambda i, a, o: 0.0, c="shd_gabor_eval({0}, {1}, 0.0, 0.0, 2)"),
+    Op("gabor_du", ("f", "f"), "f", lambda u, v: gabor.gabor_d(u, v, 0),
+       internal=True, d=lambda i, a, o: 0.0, cost=200,
+       c="shd_gabor_eval({0}, {1}, 0.0, 0.0, 1)"),
+    Op("gabor_dv", ("f", "f"), "f", lambda u, v: gabor.gabor_d(u, v, 1),
+       internal=True, d=lambda i, a, o: 0.0, cost=200,
+       c="shd_gabor_eval({0}, {1}, 0.0, 0.0, 2)"),
     Op("gabor_filtered", ("f", "f", "f", "f"), "f",  # filtered by N(0, diag(vu, vv)) at (mu, mv)
-       lambda mu, mv, vu, vv: _gabor().gabor_filtered(mu, mv, vu, vv), internal=True,
-       d=lambda i, a, o: 0.0, c="shd_gabor_eval({0}, {1}, {2}, {3}, 3)"),
+       lambda mu, mv, vu, vv: gabor.gabor_filtered(mu, mv, vu, vv), internal=True,
+       d=lambda i, a, o: 0.0, cost=200, c="shd_gabor_eval({0}, {1}, {2}, {3}, 3)"),
     Op("erfc", ("f",), "f", _erfc, internal=True,
        d=lambda i, a, o: -_TWO_OVER_SQRT_PI * (-(a[0] * a[0])).ap("exp"),
-       c="erfc({0})"),
+       cost=8, c="erfc({0})"),
     Op("expm1", ("f",), "f", np.expm1, internal=True,
        d=lambda i, a, o: a[0].ap("exp"),
-       c="expm1({0})"),
+       cost=8, c="expm1({0})"),
     Op("log1p", ("f",), "f", np.log1p, internal=True,
        d=lambda i, a, o: 1.0 / (1.0 + a[0]),
-       c="log1p({0})"),
+       cost=8, c="log1p({0})"),
+    # Monte-Carlo groups (attrs: region key, samples, seed, input flags, pattern) and their
+    # moments (attrs: the group output's index); arguments: each input's mean (and variance,
+    # for a random one), then the point index.
+    Op("mc", (), "g", None, internal=True, cost=1000, group=True),
+    Op("mc_mean", ("g",), "f", None, internal=True, moment="mean"),
+    Op("mc_var", ("g",), "f", None, internal=True, moment="var"),
 ]
 
-
-def _gabor():
-    from . import gabor
-
-    return gabor
 
 
 def _clamp_d(i, a):

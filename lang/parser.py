@@ -6,10 +6,14 @@ Syntax errors become located `CompileError`s with friendly wording for common mi
 """
 from __future__ import annotations
 
+import difflib
+import hashlib
+import io
 import os
 from functools import lru_cache
 from pathlib import Path
 
+import lark
 from lark import Lark, Token, v_args
 from lark.visitors import Transformer_NonRecursive
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
@@ -170,10 +174,6 @@ def _lalr(grammar: str) -> Lark:
     `shd check`, so they are kept in the cache folder, under a name made of the grammar's
     and lark's versions, and loaded in a few ms; a cache that cannot be read or written
     only costs the build."""
-    import hashlib
-    import io
-    import lark
-
     key = hashlib.blake2b(f"{lark.__version__}\0{grammar}".encode(), digest_size=10).hexdigest()
     path = cache_root() / "grammar" / f"shd-{key}.lark"
     if not os.environ.get("SHD_NO_CACHE"):
@@ -412,8 +412,6 @@ def _friendly(exc: UnexpectedInput, text: str, file: str, lexer: Lark):
 
 
 def _type_suggestion(name: str) -> tuple[Note, ...]:
-    import difflib
-
     close = difflib.get_close_matches(name, _TYPE_NAMES, n=1)
     return (Note(f"did you mean '{close[0]}'?"),) if close else ()
 

@@ -52,7 +52,7 @@ class Var:
 
 
 @dataclass
-class Frame:
+class CallFrame:
     """One inlined function activation: its scopes and what it has returned so far."""
 
     fn: S.Function | None
@@ -61,8 +61,8 @@ class Frame:
     ret: Value | None
     ret_cond: NodeId  # bool node: "this activation has already returned"
 
-    def snapshot(self) -> "Frame":
-        return Frame(self.fn, self.ret_type, [dict(s) for s in self.scopes], self.ret,
+    def snapshot(self) -> "CallFrame":
+        return CallFrame(self.fn, self.ret_type, [dict(s) for s in self.scopes], self.ret,
                      self.ret_cond)
 
 
@@ -120,7 +120,7 @@ class Checker:
         """Whether this error was recorded already (so its notes need not be worked out)."""
         return (message, span) in self._seen
 
-    def check_speculatively(self, frame: Frame, run) -> None:
+    def check_speculatively(self, frame: CallFrame, run) -> None:
         """Type-check code that will not be built, on a throwaway copy of `frame`."""
         self.speculative += 1
         try:
@@ -160,7 +160,7 @@ class Checker:
 
     def declare_const(self, item: S.ConstDecl) -> None:
         t = self.resolve_type(item.type, f"const '{item.name}'")
-        frame = Frame(None, VOID, [], None, self.true)
+        frame = CallFrame(None, VOID, [], None, self.true)
         v = self.convert(self.exprs.eval(item.value, frame), t, item.value.span,
                          f"the value of const '{item.name}'")
         if not v.is_error and not is_constant(self.b, v):
@@ -216,7 +216,7 @@ class Checker:
             return ERR
         return self.inline(fn, self.bind_params(fn, args, spans), span)
 
-    def too_deep(self, span: Span, frame: Frame | None = None) -> Value:
+    def too_deep(self, span: Span, frame: CallFrame | None = None) -> Value:
         """Report nesting past MAX_NESTING; the function (`frame`) counts as returned, so no
         follow-on "not every path returns" error."""
         if frame is not None:
@@ -229,7 +229,7 @@ class Checker:
 
     def inline(self, fn: S.Function, scope: dict[str, Var], span: Span) -> Value:
         ret_type = self.resolve_type(fn.ret, f"function '{fn.name}'")
-        frame = Frame(fn, ret_type, [scope], None, self.b.const(False, "b"))
+        frame = CallFrame(fn, ret_type, [scope], None, self.b.const(False, "b"))
         inlined = bool(self.call_stack)  # not a function checked on its own
         if inlined:
             self.expanding.append(("call", span))
@@ -252,7 +252,7 @@ class Checker:
         return frame.ret
 
     # ---- statements --------------------------------------------------------------------------
-    def exec_block(self, block: S.Block, frame: Frame, new_scope: bool = True) -> None:
+    def exec_block(self, block: S.Block, frame: CallFrame, new_scope: bool = True) -> None:
         if new_scope:
             frame.scopes.append({})
         for i, stmt in enumerate(block.stmts):
@@ -264,7 +264,7 @@ class Checker:
         if new_scope:
             frame.scopes.pop()
 
-    def exec_stmt(self, stmt: S.Stmt, frame: Frame) -> None:
+    def exec_stmt(self, stmt: S.Stmt, frame: CallFrame) -> None:
         if not self.step(1, stmt.span):
             return
         match stmt:
@@ -289,7 +289,7 @@ class Checker:
                 finally:
                     self.nesting -= 1
 
-    def exec_decl(self, d: S.VarDecl, frame: Frame) -> None:
+    def exec_decl(self, d: S.VarDecl, frame: CallFrame) -> None:
         t = self.resolve_type(d.type, f"variable '{d.name}'")
         scope = frame.scopes[-1]
         if d.name in scope:
@@ -307,13 +307,13 @@ class Checker:
                        d.init.span)
         scope[d.name] = Var(t, v, "ok", d.is_const, d.name_span)
 
-    def lookup(self, frame: Frame, name: str) -> tuple[dict[str, Var] | None, Var | None]:
+    def lookup(self, frame: CallFrame, name: str) -> tuple[dict[str, Var] | None, Var | None]:
         for scope in reversed(frame.scopes):
             if name in scope:
                 return scope, scope[name]
         return None, self.consts.get(name)
 
-    def read_var(self, frame: Frame, name: str, span: Span) -> Value:
+    def read_var(self, frame: CallFrame, name: str, span: Span) -> Value:
         _, var = self.lookup(frame, name)
         if var is None:
             if name in self.functions or name in BUILTINS:
@@ -344,7 +344,7 @@ class Checker:
                     return None
         return target.id, target, list(reversed(chain))
 
-    def exec_assign(self, a: S.Assign, frame: Frame) -> None:
+    def exec_assign(self, a: S.Assign, frame: CallFrame) -> None:
         path = self.lvalue_path(a.target)
         if path is None:
             return
@@ -403,7 +403,7 @@ class Checker:
             new[i] = lane
         scope[name] = replace(var, value=Value(var.type, tuple(new)))
 
-    def exec_if(self, s: S.If, frame: Frame) -> None:
+    def exec_if(self, s: S.If, frame: CallFrame) -> None:
         cond = self.exprs.eval(s.cond, frame)
         if cond.is_error:
             return
@@ -425,12 +425,12 @@ class Checker:
             self.exec_scoped(s.other, other)
         self.merge(frame, c, then, other, s.span)
 
-    def exec_scoped(self, stmt: S.Stmt, frame: Frame) -> None:
+    def exec_scoped(self, stmt: S.Stmt, frame: CallFrame) -> None:
         frame.scopes.append({})
         self.exec_stmt(stmt, frame)
         frame.scopes.pop()
 
-    def merge(self, frame: Frame, c: NodeId, then: Frame, other: Frame, span: Span) -> None:
+    def merge(self, frame: CallFrame, c: NodeId, then: CallFrame, other: CallFrame, span: Span) -> None:
         b = self.b
         for depth, scope in enumerate(frame.scopes):
             for name in scope:
@@ -461,7 +461,7 @@ class Checker:
             frame.ret = select_value(b, c, then.ret, other.ret, span)
         frame.ret_cond = b.apply("select", (c, then.ret_cond, other.ret_cond), span)
 
-    def exec_for(self, s: S.For, frame: Frame) -> None:
+    def exec_for(self, s: S.For, frame: CallFrame) -> None:
         t = self.resolve_type(s.var_type, f"loop variable '{s.var}'")
         start = self.convert(self.exprs.eval(s.start, frame), t, s.start.span,
                              f"the start value of '{s.var}'")
@@ -479,7 +479,7 @@ class Checker:
             self.expanding.pop()
             frame.scopes.pop()
 
-    def unroll(self, s: S.For, frame: Frame) -> None:
+    def unroll(self, s: S.For, frame: CallFrame) -> None:
         for count in range(MAX_UNROLL + 1):
             if self.out_of_steps:
                 break
@@ -506,7 +506,7 @@ class Checker:
                 break
             self.exec_assign(s.update, frame)
 
-    def exec_return(self, r: S.Return, frame: Frame) -> None:
+    def exec_return(self, r: S.Return, frame: CallFrame) -> None:
         if frame.fn is None:
             return
         if r.value is None:
@@ -551,7 +551,7 @@ def build_dag(modules: list[S.Module], entry: str | None, sources: SourceMap) ->
             call = lambda f, fn=fn, values=values: ck.call_function(  # noqa: E731
                 fn, values, [p.span for p in fn.params], fn.name_span)
             if any(p.type.name == "int" for p in fn.params):
-                ck.check_speculatively(Frame(None, VOID, [], None, ck.true), call)
+                ck.check_speculatively(CallFrame(None, VOID, [], None, ck.true), call)
             else:
                 call(None)
     fn = ck.functions.get(entry) if entry is not None else None

@@ -18,89 +18,10 @@ import math
 import numpy as np
 
 from ..frag import F, fmax, fmin, where
+from .moments import (SQRT3, SQRT6, box_log, box_power, half_width, power_moments, same_ratio,
+                      zero_divisor_limit)
 from .registry import rule
-from .series import horner_t2, log_series, power_series
 from .stat import NodeCtx, Stat
-
-LAMBDA = 0.5
-SQRT3, SQRT6 = math.sqrt(3.0), math.sqrt(6.0)
-LN2 = math.log(2.0)
-MAX_SERIES_POWER = 64  # |p| above this: x^p is not smoothed (see box_power)
-
-
-def half_width(kernel: str, s: Stat, r: F | None) -> F:
-    base = (SQRT3 if kernel == "box" else SQRT6) * s.sigma
-    return base if r is None else fmin(base, LAMBDA * r)
-
-
-# ---- powers and log: the scale-free series ---------------------------------------------------
-def box_power(ctx: NodeCtx, s: Stat, p: float, kernel: str) -> Stat:
-    """x^p: E = mu^p sum e_k t^2k, Var = mu^2p sum v_k t^2k with t = h/mu (docs/smoothing.md#box-and-tent)."""
-    mu = s.mean
-    if not s.random:
-        return Stat(mu.ap("pow", float(p)), None)
-    if not (abs(p) <= MAX_SERIES_POWER):  # also NaN and +-inf
-        # Past this the series' coefficients (binomials of p) overflow and the polynomial
-        # would need p + 1 terms: degrade to the plain power with Var 0 (the tuner sees the
-        # error), rather than build NaN or an unbounded expansion.
-        return Stat(mu.ap("pow", float(p)), mu.lift(0.0))
-    integer = p == int(p)
-    if integer and p >= 0:
-        r = None  # defined everywhere
-    elif integer:
-        r = mu.ap("abs")
-    else:
-        r = fmax(mu, 0.0)
-    h = half_width(kernel, s, r)
-    ok = h > 0.0 if r is not None else mu.lift(1.0) > 0.0
-    if integer and p >= 0:  # a polynomial: expand around mu (which may be 0)
-        return _poly_power(s, int(p), h, kernel)
-    t = h / where(mu.ap("ne", 0.0), mu, 1.0)
-    t2 = t * t
-    e_c, v_c = power_series(float(p), kernel)
-    scale = mu.ap("pow", float(p))
-    mean = scale * horner_t2(t2, list(e_c), 0)
-    var = scale * scale * horner_t2(t2, list(v_c), 1)
-    plain = mu.ap("pow", float(p))
-    return Stat(where(ok, mean, plain), where(ok, var, 0.0))
-
-
-def _poly_power(s: Stat, n: int, h: F, kernel: str) -> Stat:
-    """x^n, n >= 0, under a kernel: E = sum_k C(n, 2k) mu^(n-2k) h^2k M_2k; Var centred via
-    E[(x^n)^2] - E^2 would cancel, so expand (mu + hU)^n - E and square in U."""
-    from .series import kernel_moment
-
-    mu = s.mean
-    coeffs = [math.comb(n, k) * mu.ap("pow", float(n - k)) * (h.ap("pow", float(k)))
-              for k in range(n + 1)]  # in powers of U
-    mean = coeffs[0]
-    for k in range(2, n + 1, 2):
-        mean = mean + coeffs[k] * kernel_moment(kernel, k)
-    centred = [coeffs[0] - mean] + coeffs[1:]
-    var = mu.lift(0.0)
-    for i, a in enumerate(centred):
-        for j, b in enumerate(centred):
-            m = kernel_moment(kernel, i + j)
-            if m:
-                var = var + a * b * m
-    return Stat(mean, fmax(var, 0.0))
-
-
-def box_log(ctx: NodeCtx, s: Stat, kernel: str, natural: bool = True) -> Stat:
-    """log x: E = log mu + sum e_k t^2k, Var = sum v_k t^2k (scale-free), t = h/mu <= 1/2."""
-    mu = s.mean
-    if not s.random:
-        return Stat(mu.ap("log") * (1.0 if natural else 1.0 / LN2), None)
-    h = half_width(kernel, s, fmax(mu, 0.0))
-    ok = h > 0.0
-    t = h / where(mu > 0.0, mu, 1.0)
-    t2 = t * t
-    e_c, v_c = log_series(kernel)
-    k = 1.0 if natural else 1.0 / LN2
-    mean = k * (mu.ap("log") + horner_t2(t2, list(e_c), 0))
-    var = (k * k) * horner_t2(t2, list(v_c), 1)
-    plain = mu.ap("log") * k
-    return Stat(where(ok, mean, plain), where(ok, var, 0.0))
 
 
 _POWERS = {"sqrt": 0.5, "inversesqrt": -0.5}
@@ -124,9 +45,7 @@ def _make(kernel: str):
         p = ctx.arg_const(1)
         if p is not None:
             return box_power(ctx, ctx.args[0], p, kernel)
-        from .gaussian_piecewise import pow_rule
-
-        return pow_rule(ctx)
+        return power_moments(ctx)
 
     @rule(kernel, "tan", "asin", "acos", "atan")
     def quadrature(ctx: NodeCtx) -> Stat:
@@ -143,8 +62,6 @@ def _make(kernel: str):
     @rule(kernel, "mod")
     def mod_(ctx: NodeCtx) -> Stat:
         """mod(x, c) = c fract(x/c); a random divisor is frozen at its mean."""
-        from .gaussian_piecewise import same_ratio, zero_divisor_limit
-
         x, c = ctx.args
         safe = where(c.mean.ap("ne", 0.0), c.mean, 1.0)
         st = periodic_kernel("fract", x.mean / safe, x.sigma / safe.ap("abs"), kernel)
@@ -449,8 +366,6 @@ def truncated_fract_rule(ctx: NodeCtx) -> Stat:
 @rule("truncated", "mod")
 def truncated_mod_rule(ctx: NodeCtx) -> Stat:
     """mod(x, c) = c fract(x/c) through the truncated tent; a random c is frozen at its mean."""
-    from .gaussian_piecewise import same_ratio, zero_divisor_limit
-
     x, c = ctx.args
     safe = where(c.mean.ap("ne", 0.0), c.mean, 1.0)
     st = truncated_fract(x.mean / safe, x.sigma / safe.ap("abs"))

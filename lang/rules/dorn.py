@@ -27,15 +27,15 @@ def dorn_sigma(ctx: NodeCtx) -> F | float:
     if op in ("add", "sub"):
         return sum(s for s in sig if s is not None)
     if op in ("mul", "div"):
-        a, c = args
-        if a.random and c.random:
+        lhs, rhs = args
+        if lhs.random and rhs.random:
             if op == "mul":
                 return sig[0] * sig[1]
             return where(sig[1] > 0.0, sig[0] / where(sig[1] > 0.0, sig[1], 1.0), sig[0])
-        if a.random:
-            k = c.mean.ap("abs")
+        if lhs.random:
+            k = rhs.mean.ap("abs")
             return sig[0] * k if op == "mul" else sig[0] / k
-        return sig[1] * a.mean.ap("abs") if op == "mul" else sig[1]
+        return sig[1] * lhs.mean.ap("abs") if op == "mul" else sig[1]
     nonzero = [s for s in sig if s is not None]
     total = nonzero[0]
     for s in nonzero[1:]:
@@ -43,7 +43,7 @@ def dorn_sigma(ctx: NodeCtx) -> F | float:
     return total * (1.0 / len(nonzero)) if len(nonzero) > 1 else total
 
 
-BIG = 1.7976931348623157e308  # the largest double
+DOUBLE_MAX = 1.7976931348623157e308  # the largest double
 
 
 @rule("dorn", *[op for op in LANGUAGE_OPS if op not in _NO_DORN])
@@ -60,8 +60,8 @@ def dorn(ctx: NodeCtx) -> Stat:
     inner = NodeCtx(ctx.lower, ctx.nid, ctx.node, ctx.args, RuleChoice(base.name, ()))
     raw = base.fn(inner).mean
     # A NaN here is inf - inf or 0 * inf from an overflow upstream: saturate it too.
-    mean = where(raw.ap("eq", raw), fmin(fmax(raw, -BIG), BIG), BIG)
+    mean = where(raw.ap("eq", raw), fmin(fmax(raw, -DOUBLE_MAX), DOUBLE_MAX), DOUBLE_MAX)
     sigma = dorn_sigma(ctx)
     var = sigma * sigma
     var = var if isinstance(var, F) else ctx.const(var)
-    return Stat(mean, where(var >= 0.0, fmin(var, BIG), BIG))
+    return Stat(mean, where(var >= 0.0, fmin(var, DOUBLE_MAX), DOUBLE_MAX))

@@ -12,6 +12,7 @@ import math
 
 from ..frag import F, fmax, where
 from ..ops import OPS
+from .moments import nan_stat
 from .registry import LANGUAGE_OPS, RHO, rule
 from .stat import NodeCtx, Stat
 
@@ -140,26 +141,28 @@ def secant_fallback(ctx: NodeCtx, means: list, out: F, var: F) -> Stat:
 @rule("exact", "not", guarded=False)
 @rule("exact", "select", "and", "or", params={"rho": _RHO_AFFINE_FIRST}, guarded=False)
 def exact_bool(ctx: NodeCtx) -> Stat:
-    """Multilinear extension: select = b + c(a - b), and = pq, or = p + q - pq, not = 1 - p;
-    exactly the op on {0, 1} inputs. Var by the delta method."""
+    """Multilinear extension: select(cond, then, other) = other + cond (then - other),
+    and = pq, or = p + q - pq, not = 1 - p; exactly the op on {0, 1} inputs. Var by the delta
+    method."""
     m = [s.mean for s in ctx.args]
     op = ctx.node.op
     if op == "select":
-        c, a, b = m
-        blend = b + c * (a - b)
-        # Real branches at c in {0, 1}, so an inf or NaN in the unused side cannot leak; a
+        cond, then, other = m
+        blend = other + cond * (then - other)
+        # Real branches at cond in {0, 1}, so an inf or NaN in the unused side cannot leak; a
         # side that is not finite at its mean is dropped for the other (as in the gaussian rule).
-        from .gaussian_arith import nan_stat
-
-        sa, sb = ctx.args[1], ctx.args[2]
-        va = sa.var if sa.random else ctx.const(0.0)
-        vb = sb.var if sb.random else ctx.const(0.0)
-        bad_a, bad_b = nan_stat(sa, va), nan_stat(sb, vb)  # checked in the blending branch
-        one, zero = c >= 1.0, c <= 0.0
-        mean = where(one, a, where(zero, b, where(bad_a, b, where(bad_b, a, blend))))
-        partials = [a - b, c, 1.0 - c]
+        st_then, st_other = ctx.args[1], ctx.args[2]
+        then_var = st_then.var if st_then.random else ctx.const(0.0)
+        other_var = st_other.var if st_other.random else ctx.const(0.0)
+        # checked in the blending branch
+        bad_then, bad_other = nan_stat(st_then, then_var), nan_stat(st_other, other_var)
+        one, zero = cond >= 1.0, cond <= 0.0
+        mean = where(one, then, where(zero, other, where(bad_then, other,
+                                                         where(bad_other, then, blend))))
+        partials = [then - other, cond, 1.0 - cond]
         var = delta_variance(ctx, [p if ctx.args[i].random else 0.0 for i, p in enumerate(partials)])
-        return Stat(mean, where(one.ap("or", zero), var, where(bad_a, vb, where(bad_b, va, var))))
+        return Stat(mean, where(one.ap("or", zero), var,
+                                where(bad_then, other_var, where(bad_other, then_var, var))))
     elif op == "and":
         mean = m[0] * m[1]
         partials = [m[1], m[0]]

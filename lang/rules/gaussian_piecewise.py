@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 from ..frag import F, Phi, cos, exp, fmax, fmin, phi, sin, where
-from .gaussian_arith import RHO_PARAM, clark_max
+from .moments import RHO_PARAM, clark_max, power_moments, zero_divisor_limit
 from .pieces import piece_moments
 from .registry import rule
 from .stat import NodeCtx, Stat
@@ -23,7 +23,7 @@ FRACT_SWITCH = 0.25  # pieces below this sigma, Fourier above
 # by exp(-2 pi^2 k^2 sigma^2) <= exp(-1.23 k^2), so after k = 4 the rest is below 1e-14.
 PIECES = range(-2, 3)
 HARMONICS = range(1, 5)
-BIG = 2.0 ** 52  # every double this large is an integer
+INTEGRAL_FROM = 2.0 ** 52  # every double this large is an integer
 
 
 def _fract_near(m: F, sigma: F, gap: F) -> tuple[F, F, F]:
@@ -70,7 +70,7 @@ def fract_moments(mu: F, sigma: F) -> tuple[F, F, F]:
         d_f = d_f + 2.0 * c_k * damp
     var_f = fmax(e2_f - e_f * e_f, 0.0)
     tiny, small = sigma < FRACT_TINY, sigma < FRACT_SWITCH
-    huge = mu.ap("abs") >= BIG
+    huge = mu.ap("abs") >= INTEGRAL_FROM
     # sigma below 1e-300 (a ratio sigma / |c| that underflowed, or a deterministic x in
     # mod(x, c)) is a point: 1 / sigma would overflow and the near-breakpoint form would
     # treat it as 1e-300
@@ -96,7 +96,7 @@ def floor_rule(ctx: NodeCtx) -> Stat:
     s = ctx.args[0]
     e_f, var_f, d = fract_moments(s.mean, s.sigma)
     mean = s.mean - e_f + (1.0 if ctx.node.op == "ceil" else 0.0)
-    huge = s.mean.ap("abs") >= BIG
+    huge = s.mean.ap("abs") >= INTEGRAL_FROM
     plain = s.mean.ap(ctx.node.op)
     return Stat(where(huge, plain, mean), where(huge, s.var, fmax(s.var * (2.0 * d - 1.0) + var_f, 0.0)))
 
@@ -151,24 +151,6 @@ def mod_rule(ctx: NodeCtx) -> Stat:
                 where(det, vb * (f_r * f_r), where(use, lin.var, frozen.var)))
 
 
-def same_ratio(ctx: NodeCtx, nonzero: F, st: Stat) -> Stat:
-    """mod(x, x) (the same node twice) is 0 (x - x floor(1)); a frozen divisor would put the
-    ratio, exactly 1, on both sides of the jump (E = c / 2, Var ~ c^2 / 4)."""
-    if ctx.node.args[0] != ctx.node.args[1]:
-        return st
-    return Stat(where(nonzero, 0.0, st.mean), where(nonzero, 0.0, st.var))
-
-
-def zero_divisor_limit(c: Stat, nonzero: F, st: Stat) -> Stat:
-    """mod(x, c) for a random divisor whose mean is 0: the moments are those of c U with U
-    uniform on [0, 1) (x / c spans every period as mu_c -> 0): E = mu_c / 2 = 0,
-    Var = E[c^2] / 3 = v_c / 3; the frozen divisor there would be mod(x, 0) = NaN. A
-    deterministic divisor 0 keeps the op's NaN (its true smoothed value does not exist)."""
-    if not c.random:
-        return st
-    return Stat(where(nonzero, st.mean, 0.0), where(nonzero, st.var, c.var * (1.0 / 3.0)))
-
-
 @rule("gaussian", "clamp", params=RHO_PARAM)
 def clamp_rule(ctx: NodeCtx) -> Stat:
     """Deterministic bounds: exact three-piece moments (lo | x | hi), centred Var; lo > hi is hi.
@@ -215,9 +197,6 @@ def smoothstep_rule(ctx: NodeCtx) -> Stat:
     return Stat(where(degenerate, p, mean), where(degenerate, p * q, var))
 
 
-MAX_EXACT_POWER = 64
-
-
 @rule("gaussian", "pow", params=RHO_PARAM)
 def pow_rule(ctx: NodeCtx) -> Stat:
     """A constant integer exponent 0 <= n <= 64: exact Gaussian moments, with the stable
@@ -225,56 +204,6 @@ def pow_rule(ctx: NodeCtx) -> Stat:
     rows for exp(X)^n and sin/cos(X)^2. Any other constant exponent has no Gaussian
     smoothing: the adaptive box power. A random exponent: pow(x, y) = exp(y log x), with log
     by the adaptive box and exp's Gaussian moments (an approximation)."""
-    x, y = ctx.args
-    p = ctx.arg_const(1)
-    if p is not None and 0 <= p <= MAX_EXACT_POWER and p == int(p):  # false for inf, NaN
-        from .gaussian_arith import power_of_known
-
-        known = power_of_known(ctx, ctx.node.args[0], int(p))
-        return known if known is not None else _int_power(x, int(p))
-    # no Gaussian smoothing exists: the adaptive box (docs/smoothing.md#what-has-no-gaussian-rule)
-    if p is not None:
-        from .compact import box_power
-
-        return box_power(ctx, x, p, "box")
-    from .compact import box_log
-
-    lg = box_log(ctx, x, "box", natural=True)
-    from .compact import half_width
-    from .gaussian_arith import product
-
-    t = product(lg, y, 0.0)
-    tv = t.var if isinstance(t.var, F) else ctx.const(0.0)
-    # e^(2m + 2v) (-expm1(-v)), not e^(2m + v) expm1(v): an underflow never meets an
-    # overflow (0 * inf) where v is large and m very negative (the exp rule's form)
-    mean = exp(t.mean + 0.5 * tv)
-    var = exp(2.0 * t.mean + 2.0 * tv) * -(-tv).ap("expm1")
-    # Where log x has no smoothing (the base's mean at or below 0, or a base of 0 with a
-    # random exponent) the moments are NaN: degrade to the plain x^y with Var 0, which is
-    # finite for the integer exponents whose true smoothed value exists there.
-    plain = x.mean.ap("pow", y.mean)
-    if x.random and not y.random:
-        # A deterministic exponent: x^y over the box's support [mu - h, mu + h] is at most
-        # the larger end value, which bounds E and Var; the lognormal model of e^(y log x)
-        # is far off where y^2 Var(log x) is large (x^1000 near 0 overflowed to inf).
-        h = half_width("box", x, fmax(x.mean, 0.0))
-        top = fmax((x.mean - h).ap("pow", y.mean), (x.mean + h).ap("pow", y.mean))
-        mean, var = fmin(mean, top), fmin(var, top * top)
-    bad = mean.ap("ne", mean)
-    return Stat(where(bad, plain, mean), where(bad.ap("or", var.ap("ne", var)), 0.0, var))
+    return power_moments(ctx)
 
 
-def _int_power(x: Stat, n: int) -> Stat:
-    mu, v = x.mean, x.var
-    moments = [mu.lift(1.0), mu]
-    for j in range(2, n + 1):
-        moments.append(mu * moments[j - 1] + (j - 1) * v * moments[j - 2])
-    if n == 0:
-        return Stat(mu.lift(1.0), mu.lift(0.0))
-    var = mu.lift(0.0)
-    vk = mu.lift(1.0)
-    for k in range(1, n + 1):
-        vk = vk * v
-        coef = (math.factorial(n) / math.factorial(n - k)) ** 2 / math.factorial(k)
-        var = var + coef * vk * moments[n - k] * moments[n - k]
-    return Stat(moments[n], var)

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from ..frag import F, Phi, cos, exp, expm1, fmax, phi, sin, sqrt, where
-from .gaussian_arith import RHO_PARAM
+from .moments import RHO_PARAM
 from .registry import rule
 from .stat import NodeCtx, Stat
 

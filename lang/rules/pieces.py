@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from math import comb
 
+import numpy as np
+
 from ..frag import F, Phi, add, fmax, fmin, mul, phi, where
 
 
@@ -95,8 +97,6 @@ def _poly_at(coeffs: list, anchor, x: F) -> F:
 
 
 def _legendre():
-    import numpy as np
-
     u, w = np.polynomial.legendre.leggauss(GL_NODES)
     return [float(x) for x in u], [float(x) for x in w]
 

@@ -7,10 +7,24 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from ..ops import OPS
+from .schedule import MC, ChoiceError
 
 LANGUAGE_OPS = [n for n, o in OPS.items() if o.fn is not None and not o.internal]
 RHO = ("zero", "affine", "sampled")
 MC_SIZES = ("2", "4", "8", "16", "32")
+# What a schedule's default rule becomes at an op that does not have it, in order.
+FALLBACK = {"gaussian": ("gaussian", "box", "exact"), "dorn": ("dorn", "exact"),
+            "box": ("box", "gaussian", "exact"), "tent": ("tent", "box", "gaussian", "exact"),
+            "truncated": ("truncated", "tent", "box", "gaussian", "exact")}
+
+
+# The rules one can name for a whole program (--rule, the REPL's table), in the order listed.
+UNIFORM_RULES = ("exact", "dorn", "gaussian", "box", "tent", "truncated", MC)
+
+
+def fallbacks(name: str) -> tuple[str, ...]:
+    """The rules tried, in order, where a default of `name` applies."""
+    return FALLBACK.get(name, (name,))
 
 
 @dataclass(frozen=True)
@@ -24,6 +38,12 @@ class RuleDef:
 
 
 RULES: dict[tuple[str, str], RuleDef] = {}
+# Monte Carlo applies to every language op: lower() evaluates each group of mc nodes by
+# sampling, so the rule has no function; the other rules register from their modules
+# (imported by this package's __init__).
+for _op in LANGUAGE_OPS:
+    RULES[(_op, MC)] = RuleDef(MC, _op, None, "Monte Carlo on n samples of the group's "
+                                 "inputs", {"n": MC_SIZES}, guarded=False)
 
 
 def rule(name: str, *ops: str, params: dict[str, tuple[str, ...]] | None = None,
@@ -44,25 +64,20 @@ def rule(name: str, *ops: str, params: dict[str, tuple[str, ...]] | None = None,
 
 
 def rules_for(op: str) -> list[str]:
-    _load()
     return sorted(name for (o, name) in RULES if o == op)
 
 
 def get(op: str, name: str) -> RuleDef | None:
-    _load()
     return RULES.get((op, name))
 
 
 def all_rule_names() -> list[str]:
-    _load()
     return sorted({name for _, name in RULES})
 
 
 def check_choice(choice) -> None:
     """ChoiceError unless some op has the rule `choice` names, with these parameter values
     (a schedule's default applies to every op that has its rule; the others fall back)."""
-    from .schedule import ChoiceError
-
     names = all_rule_names()
     if choice.name not in names:
         raise ChoiceError(f"unknown rule '{choice.name}' (rules: {', '.join(names)})")
@@ -83,26 +98,9 @@ def _natural(v: str):
 
 def params_of(name: str) -> dict[str, set[str]]:
     """Every parameter any op's `name` rule accepts, with the allowed values."""
-    _load()
     out: dict[str, set[str]] = {}
     for (_, n), d in RULES.items():
         if n == name:
             for k, vals in d.params.items():
                 out.setdefault(k, set()).update(vals)
     return out
-
-
-_loaded = False
-
-
-def _load() -> None:
-    """Import the rule modules (they register themselves) on first use."""
-    global _loaded
-    if _loaded:
-        return
-    _loaded = True
-    from . import (compact, dorn, exact, gabor, gaussian_arith, gaussian_piecewise,  # noqa: F401
-                   gaussian_unary)
-    for op in LANGUAGE_OPS:
-        RULES[(op, "mc")] = RuleDef("mc", op, None, "Monte Carlo on n samples of the group's "
-                                    "inputs", {"n": MC_SIZES}, guarded=False)

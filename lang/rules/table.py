@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from . import registry
 
-COLUMNS = ["exact", "gaussian", "dorn", "box", "tent", "truncated", "mc"]
+COLUMNS = ["exact", "gaussian", "dorn", "box", "tent", "truncated", registry.MC]  # README order
 
 
 def rules_table() -> str:
@@ -14,13 +14,13 @@ def rules_table() -> str:
             rdef = registry.get(op, name)
             if rdef is None:
                 cells.append("")
-            elif name != "mc" and rdef.params:
+            elif name != registry.MC and rdef.params:
                 cells.append("yes (" + ", ".join(rdef.params) + ")")
             else:
                 cells.append("yes")
         lines.append(f"| {op} | " + " | ".join(cells) + " |")
     lines.append("")
-    lines.append("Parameters: rho = zero | affine | sampled (the correlation of two random "
+    lines.append(f"Parameters: rho = {' | '.join(registry.RHO)} (the correlation of two random "
                  "operands; exact defaults to affine, the others to zero); mc:N with N in "
                  + ", ".join(registry.MC_SIZES) + ".")
     return "\n".join(lines)

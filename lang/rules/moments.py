@@ -1,0 +1,236 @@
+"""Moment formulas shared by several rule files (below them: rule files import this module,
+never each other). The compact kernels' half-width and their scale-free power and log series
+(docs/smoothing.md#box-and-tent), the bivariate Gaussian product and Clark's max
+(docs/smoothing.md#gaussian), exact powers of exp, sin and cos, pow, and mod's limits.
+"""
+from __future__ import annotations
+
+import math
+
+from ..frag import F, Phi, cos, exp, expm1, fmax, fmin, phi, sin, where
+from ..frag import mul as fmul
+from .registry import RHO
+from .series import horner_t2, kernel_moment, log_series, power_series
+from .stat import NodeCtx, Stat
+
+LAMBDA = 0.5  # a compact kernel narrows to LAMBDA times the distance to an undefined point
+SQRT3, SQRT6 = math.sqrt(3.0), math.sqrt(6.0)  # box and tent half-widths, in sigmas
+LN2 = math.log(2.0)
+MAX_SERIES_POWER = 64  # |p| above this: x^p is not smoothed (see box_power)
+MAX_EXACT_POWER = 64  # the largest integer exponent with exact Gaussian moments
+RHO_PARAM = {"rho": RHO}
+
+
+def half_width(kernel: str, s: Stat, r: F | None) -> F:
+    base = (SQRT3 if kernel == "box" else SQRT6) * s.sigma
+    return base if r is None else fmin(base, LAMBDA * r)
+
+
+# ---- powers and log: the scale-free series ---------------------------------------------------
+def box_power(ctx: NodeCtx, s: Stat, p: float, kernel: str) -> Stat:
+    """x^p: E = mu^p sum e_k t^2k, Var = mu^2p sum v_k t^2k with t = h/mu (docs/smoothing.md#box-and-tent)."""
+    mu = s.mean
+    if not s.random:
+        return Stat(mu.ap("pow", float(p)), None)
+    if not (abs(p) <= MAX_SERIES_POWER):  # also NaN and +-inf
+        # Past this the series' coefficients (binomials of p) overflow and the polynomial
+        # would need p + 1 terms: degrade to the plain power with Var 0 (the tuner sees the
+        # error), rather than build NaN or an unbounded expansion.
+        return Stat(mu.ap("pow", float(p)), mu.lift(0.0))
+    integer = p == int(p)
+    if integer and p >= 0:
+        r = None  # defined everywhere
+    elif integer:
+        r = mu.ap("abs")
+    else:
+        r = fmax(mu, 0.0)
+    h = half_width(kernel, s, r)
+    ok = h > 0.0 if r is not None else mu.lift(1.0) > 0.0
+    if integer and p >= 0:  # a polynomial: expand around mu (which may be 0)
+        return poly_power(s, int(p), h, kernel)
+    t = h / where(mu.ap("ne", 0.0), mu, 1.0)
+    t2 = t * t
+    e_c, v_c = power_series(float(p), kernel)
+    scale = mu.ap("pow", float(p))
+    mean = scale * horner_t2(t2, list(e_c), 0)
+    var = scale * scale * horner_t2(t2, list(v_c), 1)
+    plain = mu.ap("pow", float(p))
+    return Stat(where(ok, mean, plain), where(ok, var, 0.0))
+
+
+def poly_power(s: Stat, n: int, h: F, kernel: str) -> Stat:
+    """x^n, n >= 0, under a kernel: E = sum_k C(n, 2k) mu^(n-2k) h^2k M_2k; Var centred via
+    E[(x^n)^2] - E^2 would cancel, so expand (mu + hU)^n - E and square in U."""
+    mu = s.mean
+    coeffs = [math.comb(n, k) * mu.ap("pow", float(n - k)) * (h.ap("pow", float(k)))
+              for k in range(n + 1)]  # in powers of U
+    mean = coeffs[0]
+    for k in range(2, n + 1, 2):
+        mean = mean + coeffs[k] * kernel_moment(kernel, k)
+    centred = [coeffs[0] - mean] + coeffs[1:]
+    var = mu.lift(0.0)
+    for i, a in enumerate(centred):
+        for j, b in enumerate(centred):
+            m = kernel_moment(kernel, i + j)
+            if m:
+                var = var + a * b * m
+    return Stat(mean, fmax(var, 0.0))
+
+
+def box_log(ctx: NodeCtx, s: Stat, kernel: str, natural: bool = True) -> Stat:
+    """log x: E = log mu + sum e_k t^2k, Var = sum v_k t^2k (scale-free), t = h/mu <= 1/2."""
+    mu = s.mean
+    if not s.random:
+        return Stat(mu.ap("log") * (1.0 if natural else 1.0 / LN2), None)
+    h = half_width(kernel, s, fmax(mu, 0.0))
+    ok = h > 0.0
+    t = h / where(mu > 0.0, mu, 1.0)
+    t2 = t * t
+    e_c, v_c = log_series(kernel)
+    k = 1.0 if natural else 1.0 / LN2
+    mean = k * (mu.ap("log") + horner_t2(t2, list(e_c), 0))
+    var = (k * k) * horner_t2(t2, list(v_c), 1)
+    plain = mu.ap("log") * k
+    return Stat(where(ok, mean, plain), where(ok, var, 0.0))
+
+
+def product(lhs: Stat, rhs: Stat, cov) -> Stat:
+    """A*B of a bivariate Gaussian: E = mu_a mu_b + c,
+    Var = mu_a^2 v_b + mu_b^2 v_a + 2 mu_a mu_b c + v_a v_b + c^2."""
+    ma, mb = lhs.mean, rhs.mean
+    mean = ma * mb if is_zero(cov) else ma * mb + cov
+    # m (m v), not m^2 v: a mean near the double range times a variance of 0 must be 0,
+    # and m^2 = inf times 0 is NaN
+    terms = []
+    if rhs.random:
+        terms.append(ma * (ma * rhs.var))
+    if lhs.random:
+        terms.append(mb * (mb * lhs.var))
+    if lhs.random and rhs.random:
+        terms.append(lhs.var * rhs.var)
+    if not is_zero(cov):
+        terms += [2.0 * ma * (mb * cov), cov * cov]
+    var = terms[0]
+    for t in terms[1:]:
+        var = var + t
+    return Stat(mean, var)
+
+
+def is_zero(x) -> bool:
+    return isinstance(x, float) and x == 0.0
+
+
+def power_of_known(ctx: NodeCtx, operand: str, n: int) -> Stat | None:
+    """Exact moments of f(X)^n for f = exp (any n) and f = sin, cos (n = 2), from X's own
+    moments: e^(nX) and the sin^2/cos^2 rows of docs/smoothing.md#sin-cos-exp-exp2. None if not applicable."""
+    node = ctx.lower.dag.nodes[operand]
+    if node.op not in ("sin", "cos", "exp") or (node.op != "exp" and n != 2):
+        return None
+    x = ctx.lower.stats.get(node.args[0])
+    if x is None or not x.random:
+        return None
+    mu, v = x.mean, x.var
+    if node.op == "exp":
+        return Stat(exp(n * mu + 0.5 * n * n * v),
+                    exp(2.0 * n * mu + 2.0 * n * n * v) * -expm1(-(n * n) * v))
+    sign = -1.0 if node.op == "sin" else 1.0
+    q = -expm1(-4.0 * v)
+    s2 = sin(2.0 * mu)
+    mean = 0.5 + sign * 0.5 * cos(2.0 * mu) * exp(-2.0 * v)
+    return Stat(mean, 0.25 * q * (0.5 * q + exp(-4.0 * v) * s2 * s2))
+
+
+def nan_stat(s: Stat, var: F) -> F:
+    """Whether a side's mean or variance is not finite (NaN or +-inf)."""
+    return (s.mean.ap("abs") < math.inf).ap("and", var < math.inf).ap("not")
+
+
+def clark_max(ctx: NodeCtx, lhs: Stat, rhs: Stat, theta: F) -> Stat:
+    """E and Var of max(A, B) for a bivariate Gaussian (Clark 1961), computed about the
+    larger mean so that E2 - E^2 does not cancel far from the kink."""
+    a_larger = rhs.mean <= lhs.mean
+    shift = where(a_larger, lhs.mean, rhs.mean)
+    ma, mb = lhs.mean - shift, rhs.mean - shift
+    alpha = (lhs.mean - rhs.mean) / where(theta > 0.0, theta, 1.0)
+    pa, pb, dens = Phi(alpha), Phi(-alpha), phi(alpha)
+    e = ma * pa + mb * pb + theta * dens
+    # (m p) m, not m^2 p: the smaller mean's offset can be ~1e300 with probability 0, and
+    # m^2 = inf times 0 is NaN
+    e2 = ((ma * pa) * ma + fmul(lhs.v, pa)) + ((mb * pb) * mb + fmul(rhs.v, pb)) + (ma + mb) * theta * dens
+    larger_var = where(a_larger, lhs.v if lhs.random else ctx.const(0.0),
+                       rhs.v if rhs.random else ctx.const(0.0))
+    # E max(A, B) >= max(mu_a, mu_b) (max is convex): enforcing it keeps a rounding error
+    # from taking the mean of, say, max(x, 0) below 0, where a sqrt downstream gives NaN.
+    mean = where(theta > 0.0, fmax(e, 0.0) + shift, shift)
+    var = where(theta > 0.0, fmax(e2 - e * e, 0.0), larger_var)
+    return Stat(mean, var)
+
+
+def same_ratio(ctx: NodeCtx, nonzero: F, st: Stat) -> Stat:
+    """mod(x, x) (the same node twice) is 0 (x - x floor(1)); a frozen divisor would put the
+    ratio, exactly 1, on both sides of the jump (E = c / 2, Var ~ c^2 / 4)."""
+    if ctx.node.args[0] != ctx.node.args[1]:
+        return st
+    return Stat(where(nonzero, 0.0, st.mean), where(nonzero, 0.0, st.var))
+
+
+def zero_divisor_limit(c: Stat, nonzero: F, st: Stat) -> Stat:
+    """mod(x, c) for a random divisor whose mean is 0: the moments are those of c U with U
+    uniform on [0, 1) (x / c spans every period as mu_c -> 0): E = mu_c / 2 = 0,
+    Var = E[c^2] / 3 = v_c / 3; the frozen divisor there would be mod(x, 0) = NaN. A
+    deterministic divisor 0 keeps the op's NaN (its true smoothed value does not exist)."""
+    if not c.random:
+        return st
+    return Stat(where(nonzero, st.mean, 0.0), where(nonzero, st.var, c.var * (1.0 / 3.0)))
+
+
+def _int_power(x: Stat, n: int) -> Stat:
+    mu, v = x.mean, x.var
+    moments = [mu.lift(1.0), mu]
+    for j in range(2, n + 1):
+        moments.append(mu * moments[j - 1] + (j - 1) * v * moments[j - 2])
+    if n == 0:
+        return Stat(mu.lift(1.0), mu.lift(0.0))
+    var = mu.lift(0.0)
+    vk = mu.lift(1.0)
+    for k in range(1, n + 1):
+        vk = vk * v
+        coef = (math.factorial(n) / math.factorial(n - k)) ** 2 / math.factorial(k)
+        var = var + coef * vk * moments[n - k] * moments[n - k]
+    return Stat(moments[n], var)
+
+
+def power_moments(ctx: NodeCtx) -> Stat:
+    """A constant integer exponent 0 <= n <= 64: exact Gaussian moments, with the stable
+    Hermite-chaos Var = sum_k v^k/k! (n!/(n-k)!)^2 E[X^(n-k)]^2 (docs/smoothing.md#pow); exact
+    rows for exp(X)^n and sin/cos(X)^2. Any other constant exponent has no Gaussian
+    smoothing: the adaptive box power. A random exponent: pow(x, y) = exp(y log x), with log
+    by the adaptive box and exp's Gaussian moments (an approximation)."""
+    x, y = ctx.args
+    p = ctx.arg_const(1)
+    if p is not None and 0 <= p <= MAX_EXACT_POWER and p == int(p):  # false for inf, NaN
+        known = power_of_known(ctx, ctx.node.args[0], int(p))
+        return known if known is not None else _int_power(x, int(p))
+    # no Gaussian smoothing exists: the adaptive box (docs/smoothing.md#what-has-no-gaussian-rule)
+    if p is not None:
+        return box_power(ctx, x, p, "box")
+    lg = box_log(ctx, x, "box", natural=True)
+    t = product(lg, y, 0.0)
+    tv = t.var if isinstance(t.var, F) else ctx.const(0.0)
+    # e^(2m + 2v) (-expm1(-v)), not e^(2m + v) expm1(v): an underflow never meets an
+    # overflow (0 * inf) where v is large and m very negative (the exp rule's form)
+    mean = exp(t.mean + 0.5 * tv)
+    var = exp(2.0 * t.mean + 2.0 * tv) * -(-tv).ap("expm1")
+    # Where log x has no smoothing (the base's mean at or below 0, or a base of 0 with a
+    # random exponent) the moments are NaN: degrade to the plain x^y with Var 0, which is
+    # finite for the integer exponents whose true smoothed value exists there.
+    plain = x.mean.ap("pow", y.mean)
+    if x.random and not y.random:
+        # A deterministic exponent: x^y over the box's support [mu - h, mu + h] is at most
+        # the larger end value, which bounds E and Var; the lognormal model of e^(y log x)
+        # is far off where y^2 Var(log x) is large (x^1000 near 0 overflowed to inf).
+        h = half_width("box", x, fmax(x.mean, 0.0))
+        top = fmax((x.mean - h).ap("pow", y.mean), (x.mean + h).ap("pow", y.mean))
+        mean, var = fmin(mean, top), fmin(var, top * top)
+    bad = mean.ap("ne", mean)
+    return Stat(where(bad, plain, mean), where(bad.ap("or", var.ap("ne", var)), 0.0, var))
