@@ -17,39 +17,16 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass
 
 from shd_lang import patterns
+from shd_lang.binding import Layout
 from shd_lang.dag import Dag, Node, NodeId
 from shd_lang.ops import OPS
 from shd_lang.rng import stream_key
 
 ENTRY = "shd_eval"
 LAZY_MIN_COST = 8  # a select gets if/else branches only when its sides hold this much work
-# Rough cost of one op in units of an add: what decides whether a branch is worth it.
-_COST = {**{op: 8 for op in ("sin", "cos", "tan", "asin", "acos", "atan", "atan2", "exp", "exp2",
-                             "log", "log2", "pow", "erfc", "expm1", "log1p", "atanh", "div",
-                             "sqrt", "inversesqrt", "mod")},
-         **{op: 200 for op in ("gabor", "gabor_du", "gabor_dv", "gabor_filtered")}, "mc": 1000}
 ABI_VERSION = 1
-
-
-@dataclass(frozen=True)
-class Layout:
-    """Which input lanes are varying (per point) and which uniform (per call), in order."""
-
-    varying: tuple[tuple[str, int], ...]
-    uniform: tuple[tuple[str, int], ...]
-    outputs: int
-
-    @staticmethod
-    def of(dag: Dag, varying_names) -> "Layout":
-        names = set(varying_names)
-        var, uni = [], []
-        for d in dag.inputs:
-            for lane in range(d.type.lanes):
-                (var if d.name in names else uni).append((d.name, lane))
-        return Layout(tuple(var), tuple(uni), len(dag.outputs))
 
 
 def literal(x: float) -> str:
@@ -93,7 +70,7 @@ class _Emitter:
         for nid, node in self.dag.nodes.items():
             if node.op == "input" and (node.attrs in self.var_slot or node.attrs[0] == "#point"):
                 out.add(nid)
-            elif node.op in ("mc", "mc_mean", "mc_var") or any(a in out for a in node.args):
+            elif OPS[node.op].sampling or any(a in out for a in node.args):
                 out.add(nid)
         return out
 
@@ -116,7 +93,7 @@ class _Emitter:
         for nid in reversed(list(dag.nodes)):
             if nid not in moving:
                 continue
-            if nid in outputs or dag.nodes[nid].op in ("mc", "mc_mean", "mc_var", "input"):
+            if nid in outputs or dag.nodes[nid].op == "input" or OPS[dag.nodes[nid].op].sampling:
                 paths[nid] = ()
                 continue
             common = None
@@ -196,7 +173,7 @@ class _Emitter:
                 continue
             if nid in moving:
                 members.setdefault(paths[nid], []).append(nid)
-                cost = _COST.get(node.op, 1)
+                cost = OPS[node.op].cost
                 for k in range(1, len(paths[nid]) + 1):
                     self._cost[paths[nid][:k]] = self._cost.get(paths[nid][:k], 0) + cost
                 continue
@@ -247,12 +224,12 @@ class _Emitter:
             if node.attrs in self.var_slot:
                 return [f"const double {v} = varying[(int64_t){self.var_slot[node.attrs]} * n + i];"]
             return [f"const double {v} = uniform[{self.uni_slot[node.attrs]}];"]
-        if node.op == "mc":
+        row = OPS[node.op]
+        if row.group:
             return self.mc_block(nid, node)
-        if node.op in ("mc_mean", "mc_var"):
+        if row.moment:
             g = self.name(node.args[0])
-            which = "mean" if node.op == "mc_mean" else "var"
-            return [f"const double {v} = {g}_{which}{node.attrs[0]};"]
+            return [f"const double {v} = {g}_{row.moment}{node.attrs[0]};"]
         args = [self.name(a) for a in node.args]
         if nid in self._declared:
             return [f"{v} = {self.expr(node, args)};"]
@@ -403,4 +380,9 @@ def emit(dag: Dag, varying=None, lazy: bool = True) -> tuple[str, Layout]:
     (default: all). `lazy`: compute what only one side of a select needs inside that side's
     branch (False: every node unconditionally, for comparison)."""
     layout = Layout.of(dag, [d.name for d in dag.inputs] if varying is None else varying)
-    return _Emitter(dag, layout, lazy).emit(), layout
+    return emit_layout(dag, layout, lazy), layout
+
+
+def emit_layout(dag: Dag, layout: Layout, lazy: bool = True) -> str:
+    """C source for `dag` taking its inputs in `layout` (a Variant's)."""
+    return _Emitter(dag, layout, lazy).emit()

@@ -8,7 +8,9 @@ import numpy as np
 
 from shd_lang.diagnostics import InternalError
 
-from .emit import ABI_VERSION, ENTRY, Layout
+from shd_lang.binding import Layout
+
+from .emit import ABI_VERSION, ENTRY
 
 _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 

@@ -24,7 +24,8 @@ from multiprocessing.connection import Connection
 
 import numpy as np
 
-from .emit import Layout
+from shd_lang.binding import Layout
+
 from .measure_worker import EXIT_NO_MEMORY, PARENT_ENV
 
 

@@ -15,6 +15,7 @@ process's address space is limited to it (RLIMIT_AS): a program that takes more 
 from __future__ import annotations
 
 import os
+import resource
 import signal
 import sys
 import time
@@ -22,14 +23,14 @@ from multiprocessing.connection import Connection
 
 import numpy as np
 
+from .lifetime import die_with_parent
+from .load import Program
 
 PARENT_ENV = "SHD_MEASURE_PARENT"  # the pool's pid, set by MeasurePool
 EXIT_NO_MEMORY = 3  # the exit code when a job does not fit in the memory limit
 
 
 def serve(jobs: Connection, results: Connection) -> None:
-    from .load import Program
-
     loaded: dict[str, Program] = {}
     while True:
         try:
@@ -69,14 +70,10 @@ def serve(jobs: Connection, results: Connection) -> None:
 
 
 def main(argv: list[str]) -> None:
-    from .lifetime import die_with_parent
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # a hanging variant would not notice its pipe closing
     die_with_parent(int(os.environ.get(PARENT_ENV, "0")))
     job_fd, result_fd = int(argv[0]), int(argv[1])
-    import resource
-
     # a crashing variant is a result, not a core file (writing one can take a minute)
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
     if len(argv) > 2:
