@@ -90,10 +90,15 @@ def check(h: float, h_coarse: float = H_COARSE, levels: int = LEVELS) -> None:
 
 def _cv2():
     try:
-        import cv2
+        import cv2  # an optional dependency (the denoise extra)
     except ImportError:
         raise DenoiseUnavailable(f"denoising needs OpenCV: {EXTRA_HINT}") from None
     return cv2
+
+
+def require_denoiser() -> None:
+    """DenoiseUnavailable (saying what to install) unless OpenCV can be imported."""
+    _cv2()
 
 
 def available() -> bool:

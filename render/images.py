@@ -15,7 +15,7 @@ SUFFIXES = (".png", ".exr")
 
 def _oiio():
     try:
-        import OpenImageIO as oiio
+        import OpenImageIO as oiio  # an optional dependency (the images extra)
     except ImportError:
         raise InputError("images need OpenImageIO: pip install 'shd-smooth[images]'") from None
     return oiio
