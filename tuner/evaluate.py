@@ -1,7 +1,7 @@
-"""The real evaluator: genome → schedule → smoothed program → C → (time, error).
+"""The real evaluator: genome → variant (shd_lang.variant) → C → (time, error).
 
 Per batch, in three steps:
-1. lower and emit each genome here (pure Python, fast); a schedule that cannot be lowered is
+1. lower and emit each genome's variant here (pure Python, fast); a schedule that cannot be lowered is
    a failure with the compiler's message. Genomes whose C text is identical share one
    measurement (within the batch and across the whole tune, through `known`).
 2. build and evaluate the unique programs on the tuning points in parallel on the executor;
@@ -19,15 +19,13 @@ from typing import Sequence
 
 import numpy as np
 
-from shd_backend_c.build import cache_key
-from shd_backend_c.emit import emit
+from shd_backend_c import api as backend
 from shd_lang.diagnostics import CompileError
-from shd_lang.rules.lower import lower
 
 from . import worker
 from .archive import Fitness
 from .genome import Genome
-from .problem import TUNE_VARYING, Problem
+from .problem import Problem
 
 
 @dataclass
@@ -40,18 +38,18 @@ class CEvaluator:
     known: dict[str, Fitness] = field(default_factory=dict)  # by C hash
     measured: int = 0  # unique programs built and measured by this evaluator
 
-    def program(self, genome: Genome) -> tuple[str, object]:
-        p = self.problem
-        sm = lower(p.dag, p.space.schedule(genome), p.sigmas, p.lower_config())
-        return emit(sm.dag, list(TUNE_VARYING))
+    def program(self, genome: Genome) -> tuple[str, object, tuple]:
+        """The genome's C source, its input layout and the tuning points packed for it."""
+        v = self.problem.variant(genome)
+        return backend.source(v), v.layout, v.pack(self.problem.values())
 
     def evaluate(self, genomes: Sequence[Genome]) -> list[Fitness]:
         p = self.problem
         results: list[Fitness | str] = []
-        pending: dict[str, tuple] = {}  # c hash -> (source, layout, future)
+        pending: dict[str, tuple] = {}  # c hash -> (source, layout, packed points, future)
         for g in genomes:
             try:
-                source, layout = self.program(g)
+                source, layout, packed = self.program(g)
             except CompileError as exc:
                 results.append(Fitness.failed("lowering error: " + exc.render().splitlines()[0]))
                 continue
@@ -59,24 +57,24 @@ class CEvaluator:
                 results.append(Fitness.failed(f"internal error in shd (a bug): "
                                               f"{type(exc).__name__}: {exc}"))
                 continue
-            key = cache_key(source)
+            key = backend.key(source)
             results.append(key)
             if key in self.known or key in pending:
                 continue
-            fut = self.executor.submit(worker.run_outputs, source, layout, *p.bind(layout),
+            fut = self.executor.submit(worker.run_outputs, source, layout, *packed,
                                        self.timeout, self.memory)
-            pending[key] = (source, layout, fut)
+            pending[key] = (source, layout, packed, fut)
         errors: dict[str, tuple[float, int]] = {}
-        for key, (source, layout, fut) in pending.items():
+        for key, (source, layout, packed, fut) in pending.items():
             ok, value = _result(fut)
             if not ok:
                 self.known[key] = Fitness.failed(str(value), key)
                 continue
             errors[key] = tuning_error(value, p.truth)
-        for key, (source, layout, _) in pending.items():  # the timing phase, one at a time
+        for key, (source, layout, packed, _) in pending.items():  # the timing phase, one at a time
             if key not in errors:
                 continue
-            fut = self.executor.submit(worker.run_timing, source, layout, *p.bind(layout),
+            fut = self.executor.submit(worker.run_timing, source, layout, *packed,
                                        self.timeout, self.repeats, 1, self.memory)
             ok, value = _result(fut)
             err, nan = errors[key]

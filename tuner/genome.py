@@ -15,15 +15,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from shd_lang.binding import Binding, random_nodes
 from shd_lang.dag import Dag, NodeId
 from shd_lang.rules import registry
 from shd_lang.rules.schedule import RuleChoice, Schedule
 
 FAMILIES = ("exact", "dorn", "gaussian", "mc")
-RHOS = ("zero", "affine", "sampled")
-MC_COUNTS = (2, 4, 8, 16, 32)
-_FAMILY_RULES = {"exact": ("exact",), "dorn": ("dorn", "exact"),
-                 "gaussian": ("gaussian", "box", "exact"), "mc": ("mc",)}
+RHOS = registry.RHO
+MC_COUNTS = tuple(int(n) for n in registry.MC_SIZES)
+_FAMILY_RULES = {"exact": ("exact",), "dorn": registry.fallbacks("dorn"),
+                 "gaussian": registry.fallbacks("gaussian"), "mc": ("mc",)}
 _ABBREV = {"exact": "e", "dorn": "d", "gaussian": "g", "mc": "m"}
 _RHO_ABBREV = {"zero": "", "affine": "a", "sampled": "s"}
 
@@ -71,15 +72,8 @@ class GeneSpace:
     takes_rho: tuple[frozenset[str], ...]  # families whose rule takes rho at this node
 
     @staticmethod
-    def of(dag: Dag, random_inputs: set[str]) -> "GeneSpace":
-        registry._load()
-        random: set[NodeId] = set()
-        for nid, node in dag.nodes.items():
-            if node.op == "input":
-                if node.attrs[0] in random_inputs:
-                    random.add(nid)
-            elif any(a in random for a in node.args):
-                random.add(nid)
+    def of(dag: Dag, binding: Binding) -> "GeneSpace":
+        random = random_nodes(dag, binding.sigma_map())
         approx = {nid for nid in random if dag.nodes[nid].op != "input"}
         order: list[NodeId] = []
         seen: set[NodeId] = set()

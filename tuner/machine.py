@@ -6,7 +6,7 @@ import platform
 import subprocess
 from pathlib import Path
 
-from shd_backend_c.build import CC, FLAGS, compiler_version
+from shd_backend_c.api import toolchain
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -36,5 +36,5 @@ def commit() -> str:
 
 
 def machine() -> dict:
-    return {"cpu": cpu_model(), "cores": os.cpu_count(), "compiler": compiler_version(CC),
-            "flags": " ".join(FLAGS), "python": platform.python_version(), "commit": commit()}
+    return {"cpu": cpu_model(), "cores": os.cpu_count(), **toolchain(),
+            "python": platform.python_version(), "commit": commit()}

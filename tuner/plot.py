@@ -42,7 +42,7 @@ def plot_time_error(frontier: dict, path: Path) -> None:
     """Write the time–error plot of `frontier` (the contents of frontier.json) to `path` as a
     PNG, atomically. Failed variants and null values are left out."""
     try:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.backends.backend_agg import FigureCanvasAgg  # optional (plot extra)
         from matplotlib.figure import Figure
         from matplotlib.ticker import FuncFormatter
     except ImportError:

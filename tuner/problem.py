@@ -10,27 +10,28 @@ constants are estimated once from Gaussian neighbourhoods of the first tuning po
 """
 from __future__ import annotations
 
-import hashlib
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
+from shd_lang.binding import Binding
 from shd_lang.dag import Dag
 from shd_lang.rules.lower import LowerConfig
 from shd_lang.rules.sampled import estimate_correlations
-from shd_render.frame import SUITE_SEED, sigmas_of, supersampled_program
-from shd_render.truth import SAMPLES, Truth, cached_pair, program_key
+from shd_lang.rules.schedule import Schedule
+from shd_lang.variant import Choice, Variant, variant
+from shd_render.frame import seed_of
+from shd_render.truth import SAMPLES, Truth, program_key, truth
 
-from .genome import GeneSpace
+from .genome import GeneSpace, Genome
 
 STREAM_TUNE_POINTS, STREAM_TUNE_GT, STREAM_TUNE_MC = 11, 12, 13
-TUNE_VARYING = ("x", "y", "t")
 
 
-def _seed(*parts) -> int:
-    text = "|".join(map(str, (SUITE_SEED, *parts)))
-    return int.from_bytes(hashlib.blake2b(text.encode(), digest_size=8).digest(), "little") >> 1
+def tuning_binding(frames: Binding) -> Binding:
+    """The binding of the tuning points: the frames' random lanes, with t varying per point
+    too (each tuning point has its own time)."""
+    return frames.with_varying("t")
 
 
 @dataclass(frozen=True)
@@ -45,17 +46,22 @@ class TuningSet:
 
     def sample(self) -> np.ndarray:
         """(3, points): rows x, y, t."""
-        rng = np.random.default_rng(_seed(STREAM_TUNE_POINTS, self.width, self.height,
+        rng = np.random.default_rng(seed_of(STREAM_TUNE_POINTS, self.width, self.height,
                                           self.points, self.path))
         x = rng.uniform(0.0, self.width, self.points)
         y = rng.uniform(0.0, self.height, self.points)
         t = rng.uniform(0.0, 1.0, self.points)
         return np.stack([x, y, t])
 
+    def values(self, points: np.ndarray) -> dict[str, object]:
+        """The program's inputs at the tuning points, by name: x, y, t per point, the path."""
+        return {"x": points[0], "y": points[1], "t": points[2], "path": float(self.path)}
+
 
 @dataclass
 class Problem:
     dag: Dag
+    binding: Binding  # of the frames; the tuning points add t (tuning_binding)
     space: GeneSpace
     tuning: TuningSet
     points: np.ndarray  # (3, n)
@@ -66,60 +72,46 @@ class Problem:
     truth_rmse: float = 0.0  # the truth's own error, estimated from its two halves
 
     @property
-    def sigmas(self) -> dict:
-        return sigmas_of(self.dag)
+    def seed(self) -> int:
+        """The Monte-Carlo seed of every variant the tune evaluates and reports."""
+        return seed_of(STREAM_TUNE_MC)
 
-    def lower_config(self) -> LowerConfig:
-        return LowerConfig(want_variance=False, rho_table=self.rho_table,
-                           seed=_seed(STREAM_TUNE_MC))
+    def schedule(self, genome: Genome) -> Schedule:
+        """A genome's schedule, carrying the constants its lowering reads (the Monte-Carlo
+        seed, the sampled correlations): saved, it rebuilds the same variant."""
+        return self.space.schedule(genome).with_constants(self.seed, self.rho_table)
 
-    def bind(self, layout) -> tuple[np.ndarray, np.ndarray]:
-        return bind_points(self.points, self.tuning.path, layout)
+    def variant(self, genome: Genome) -> Variant:
+        """The genome's variant on the tuning points (x, y and t per point)."""
+        return variant(self.dag, tuning_binding(self.binding), Choice.smooth(self.schedule(genome)))
+
+    def values(self) -> dict[str, object]:
+        return self.tuning.values(self.points)
 
     @staticmethod
-    def build(dag: Dag, tuning: TuningSet, threads: int = 0) -> "Problem":
+    def build(dag: Dag, binding: Binding, tuning: TuningSet, threads: int = 0) -> "Problem":
         names = {d.name for d in dag.inputs}
-        if not set(TUNE_VARYING) <= names:
+        if not {"x", "y", "t", "path"} <= names:
             raise ValueError("the tuner needs a scene program main(x, y, t, path)")
-        space = GeneSpace.of(dag, set(sigmas_of(dag)))
+        space = GeneSpace.of(dag, binding)
         points = tuning.sample()
-        truth = points_truth(dag, tuning, points, threads)
+        truth = points_truth(dag, binding, tuning, points, threads)
         k = min(tuning.rho_points, tuning.points)
-        sample = {"x": points[0, :k], "y": points[1, :k], "t": points[2, :k],
-                  "path": np.full(k, float(tuning.path))}
-        cfg = LowerConfig(sample_points={n: sample[n] for n in names},
-                          samples_per_point=tuning.rho_samples, seed=_seed("rho"))
-        lanes = {d.name: d.type.lanes for d in dag.inputs}
-        sig = {n: (float(v),) * lanes[n] for n, v in sigmas_of(dag).items()}
-        rho = estimate_correlations(dag, sig, cfg)
-        return Problem(dag, space, tuning, points, truth.image, rho, truth.seconds,
-                       truth.cached, truth.own_rmse)
+        sample = {n: np.broadcast_to(v, (k,)) if np.ndim(v) == 0 else v[:k]
+                  for n, v in tuning.values(points).items()}
+        cfg = LowerConfig(sample_points=sample, samples_per_point=tuning.rho_samples,
+                          seed=seed_of("rho"))
+        rho = estimate_correlations(dag, binding.sigma_map(), cfg)
+        return Problem(dag, binding, space, tuning, points, np.clip(truth.image, 0.0, 1.0),
+                       rho, truth.seconds, truth.cached, truth.own_rmse)
 
 
-def points_truth(dag: Dag, tuning: TuningSet, points: np.ndarray,
+def points_truth(dag: Dag, binding: Binding, tuning: TuningSet, points: np.ndarray,
                  threads: int = 0) -> Truth:
-    """The clamped ground truth (lanes, n) of the tuning points, from two independent
-    estimates of `truth_samples` each (shd_render.truth.cached_pair)."""
-    from shd_backend_c.compile import compile_dag
-
+    """The ground truth (lanes, n) of the tuning points, from two independent estimates of
+    `truth_samples` each (shd_render.truth.truth): raw values, clamp before comparing."""
     key = (f"{program_key(dag)}-tune-{tuning.width}x{tuning.height}-p{tuning.path}-"
            f"n{tuning.points}-s{tuning.truth_samples}")
-
-    def estimate(half: int) -> np.ndarray:
-        ss = supersampled_program(dag, tuning.truth_samples,
-                                  _seed(STREAM_TUNE_GT, tuning.path, half))
-        prog = compile_dag(ss, varying=list(TUNE_VARYING))
-        var, uni = bind_points(points, tuning.path, prog.layout)
-        return prog.run(var, uni, 0, threads or os.cpu_count() or 1)
-
-    t = cached_pair(key, estimate)
-    return Truth(np.clip(t.image, 0.0, 1.0), t.own_rmse, t.seconds, t.cached)
-
-
-def bind_points(points: np.ndarray, path: int, layout) -> tuple[np.ndarray, np.ndarray]:
-    """The (varying, uniform) arrays of a compiled program's layout for the tuning points:
-    x, y, t vary per point; the camera path is the one uniform."""
-    rows = {name: points[i] for i, name in enumerate(TUNE_VARYING)}
-    var = np.stack([rows[name] for name, _ in layout.varying])
-    uni = np.array([{"path": float(path)}[name] for name, _ in layout.uniform], dtype=np.float64)
-    return var, uni
+    seeds = (seed_of(STREAM_TUNE_GT, tuning.path, 0), seed_of(STREAM_TUNE_GT, tuning.path, 1))
+    return truth(dag, tuning_binding(binding), tuning.values(points), tuning.points, key, seeds,
+                 tuning.truth_samples, "c", threads)

@@ -1,8 +1,8 @@
 """Re-measuring variants on full frames (docs/benchmark.md#reported-error-and-time), which is what reports show.
 
-A variant is a program DAG (the plain shader, a supersampled one, or a smoothed one under a
-schedule). It is compiled with the pixel position varying and time and camera path as
-per-frame uniforms, then, in an isolated measuring process:
+A variant (shd_lang.variant: the plain shader, a supersampled one, or a smoothed one under a
+schedule) is bound as frames bind it, the pixel position varying and time and camera path
+per-frame uniforms, and compiled; then, in an isolated measuring process:
 - frame time: the t = `time_frame` frame of path 1, single thread, minimum of `repeats` runs
   after a warm-up; and the same with `threads` threads;
 - error: clamped RMSE against the cached ground truth at each held-out time on path 1, and
@@ -19,15 +19,14 @@ from typing import Callable
 
 import numpy as np
 
-from shd_backend_c.build import cache_key
-from shd_backend_c.emit import emit
-from shd_backend_c.measure import Job, MeasurePool
+from shd_backend_c.api import Job, MeasurePool, build_or_reason, key as source_key, source
+from shd_lang.binding import Binding
 from shd_lang.dag import Dag
-from shd_render.errors import rmse
-from shd_render.frame import Frame, lanes_to_image
+from shd_lang.variant import Variant
+from shd_render.denoise import denoise, timed_denoise
+from shd_render.image_error import rmse
+from shd_render.frame import Frame, frame_values, lanes_to_image
 from shd_render.truth import SAMPLES, ground_truth
-
-from .worker import build_or_reason
 
 
 @dataclass(frozen=True)
@@ -81,10 +80,11 @@ class Measured:
 
 
 class FrameHarness:
-    def __init__(self, dag: Dag, settings: FrameSettings, pool: MeasurePool,
+    def __init__(self, dag: Dag, binding: Binding, settings: FrameSettings, pool: MeasurePool,
                  cache_path: Path | None = None, timeout: float = 480.0,
                  note: Callable[[str], None] = lambda s: None):
-        self.dag, self.s, self.pool, self.timeout, self.note = dag, settings, pool, timeout, note
+        self.dag, self.binding, self.s = dag, binding, settings
+        self.pool, self.timeout, self.note = pool, timeout, note
         self.cache_path = cache_path
         self.cache: dict[str, dict] = {}
         if cache_path is not None and cache_path.exists():
@@ -102,7 +102,7 @@ class FrameHarness:
             frame = self.s.frame(time, path)
             self.note(f"ground truth: path {path}, t = {time:g}, {frame.width}x{frame.height}, "
                       f"{self.s.truth_samples} samples per pixel")
-            t = ground_truth(self.dag, frame, self.s.truth_samples)
+            t = ground_truth(self.dag, self.binding, frame, self.s.truth_samples)
             if not t.cached:
                 self.note(f"  computed in {t.seconds:.1f} s (cached for next time); its own "
                           f"RMSE {t.own_rmse:.2g}")
@@ -110,22 +110,22 @@ class FrameHarness:
             self.truth_rmse[(time, path)] = t.own_rmse
         return self._truth[(time, path)]
 
-    def measure(self, program: Dag, need_image: bool = True) -> tuple[Measured, np.ndarray | None]:
+    def measure(self, v: Variant, need_image: bool = True) -> tuple[Measured, np.ndarray | None]:
         """The measurement and the t = time_frame path-1 image. A measurement found in the
         cache is not repeated; its image is rendered again (one frame) only if `need_image`.
         The image is None when the variant failed."""
-        source, layout = emit(program, ["x", "y"])
-        key = cache_key(source) + "|" + self.s.key()
+        text = source(v)
+        key = source_key(text) + "|" + self.s.key()
         if key in self.cache:
             m = Measured.from_json(self.cache[key]["measured"])
             if not (m.ok and need_image):
                 return m, None
-            lib, reason = build_or_reason(source)
+            lib, reason = build_or_reason(text)
             if lib is None:
                 return Measured(False, reason), None
-            run = self._run(lib, layout, self.s.time_frame, self.s.paths[0], 1, self.s.threads)
+            run = self._run(lib, v, self.s.time_frame, self.s.paths[0], 1, self.s.threads)
             return (m, self._image(run.outputs)) if run.ok else (Measured(False, run.reason), None)
-        m, image = self._measure(source, layout)
+        m, image = self._measure(text, v)
         if self.cache_path is not None:
             rec = {"key": key, "measured": m.to_json()}
             with self.cache_path.open("a") as fh:
@@ -133,48 +133,44 @@ class FrameHarness:
             self.cache[key] = rec
         return m, image
 
-    def frame_image(self, program: Dag, time: float, path: int) -> np.ndarray | None:
+    def frame_image(self, v: Variant, time: float, path: int) -> np.ndarray | None:
         """One frame of the variant (raw values), or None if it fails."""
-        source, layout = emit(program, ["x", "y"])
-        lib, _ = build_or_reason(source)
+        lib, _ = build_or_reason(source(v))
         if lib is None:
             return None
-        run = self._run(lib, layout, time, path, 1, self.s.threads)
+        run = self._run(lib, v, time, path, 1, self.s.threads)
         return self._image(run.outputs) if run.ok else None
 
-    def _run(self, lib: str, layout, time: float, path: int, repeats: int, threads: int):
+    def _run(self, lib: str, v: Variant, time: float, path: int, repeats: int, threads: int):
         frame = self.s.frame(time, path)
-        x, y = frame.pixels()
-        var = np.stack([{"x": x, "y": y}[name] for name, _ in layout.varying])
-        uni = np.array([{"t": time, "path": float(path)}[name] for name, _ in layout.uniform],
-                       dtype=np.float64)
-        return self.pool.measure(Job(lib, layout, var, uni, repeats=repeats,
+        var, uni = v.pack({d.name: frame_values(frame)[d.name] for d in v.dag.inputs})
+        return self.pool.measure(Job(lib, v.layout, var, uni, repeats=repeats,
                                      warmup=1 if repeats > 1 else 0, threads=threads,
                                      want_outputs=True), self.timeout)
 
     def _image(self, outputs: np.ndarray) -> np.ndarray:
         return lanes_to_image(outputs, self.s.width, self.s.height)
 
-    def _measure(self, source: str, layout) -> tuple[Measured, np.ndarray | None]:
-        lib, reason = build_or_reason(source)
+    def _measure(self, text: str, v: Variant) -> tuple[Measured, np.ndarray | None]:
+        lib, reason = build_or_reason(text)
         if lib is None:
             return Measured(False, reason), None
         s = self.s
         n = s.width * s.height
-        main = self._run(lib, layout, s.time_frame, s.paths[0], s.repeats, 1)
+        main = self._run(lib, v, s.time_frame, s.paths[0], s.repeats, 1)
         if not main.ok:
             return Measured(False, f"frame t={s.time_frame:g}: {main.reason}"), None
         frame_ms = main.seconds_per_point * n * 1e3
-        threaded = self._run(lib, layout, s.time_frame, s.paths[0], s.repeats, s.threads)
+        threaded = self._run(lib, v, s.time_frame, s.paths[0], s.repeats, s.threads)
         frame_ms_threads = threaded.seconds_per_point * n * 1e3 if threaded.ok else None
-        frames, reason = self._frames(lib, layout, self._image(main.outputs))
+        frames, reason = self._frames(lib, v, self._image(main.outputs))
         if frames is None:
             return Measured(False, reason), None
-        errors, transfer, nan = self._score(frames, layout, lambda img, main: img)
+        errors, transfer, nan = self._score(frames, v.layout, lambda img, main: img)
         return (Measured(True, None, frame_ms, frame_ms_threads, errors, transfer, nan),
                 frames[(s.paths[0], s.time_frame)])
 
-    def _frames(self, lib: str, layout, main: np.ndarray | None = None
+    def _frames(self, lib: str, v: Variant, main: np.ndarray | None = None
                 ) -> tuple[dict | None, str | None]:
         """Every held-out frame's image by (path, time), rendered with `threads` threads;
         `main`, if given, is the t = time_frame path-1 frame already rendered."""
@@ -185,7 +181,7 @@ class FrameHarness:
                 if main is not None and path == s.paths[0] and time == s.time_frame:
                     frames[(path, time)] = main
                     continue
-                m = self._run(lib, layout, time, path, 1, s.threads)
+                m = self._run(lib, v, time, path, 1, s.threads)
                 if not m.ok:
                     return None, f"frame t={time:g} path {path}: {m.reason}"
                 frames[(path, time)] = self._image(m.outputs)
@@ -211,7 +207,7 @@ class FrameHarness:
                 transfer.setdefault(f"{time:g}", []).append(err)
         return errors, {k: float(np.mean(v)) for k, v in transfer.items()}, nan
 
-    def measure_denoised(self, program: Dag, settings: list, base: Measured,
+    def measure_denoised(self, v: Variant, settings: list, base: Measured,
                          need_image: Callable[[object], bool] = lambda st: True
                          ) -> list[tuple[Measured, float | None, np.ndarray | None]]:
         """The variant's frames denoised at each setting (render/denoise.Setting): per
@@ -219,10 +215,8 @@ class FrameHarness:
         the t = time_frame frame (minimum of `repeats`), the denoiser's ms, and the denoised
         main image if need_image(setting). The frames are rendered once for all settings;
         measurements are cached like `measure` (a cached one keeps its times)."""
-        from shd_render.denoise import denoise, timed_denoise
-
-        source, layout = emit(program, ["x", "y"])
-        base_key = cache_key(source) + "|" + self.s.key() + "|"
+        text = source(v)
+        base_key = source_key(text) + "|" + self.s.key() + "|"
         results: dict = {}
         todo = []
         for st in settings:
@@ -232,8 +226,8 @@ class FrameHarness:
             else:
                 todo.append(st)
         if todo:
-            lib, reason = build_or_reason(source)
-            frames, reason = (self._frames(lib, layout) if lib is not None else (None, reason))
+            lib, reason = build_or_reason(text)
+            frames, reason = (self._frames(lib, v) if lib is not None else (None, reason))
             if frames is None:
                 return [results.get(st, (Measured(False, reason), None, None)) for st in settings]
         for st in todo:
@@ -248,7 +242,7 @@ class FrameHarness:
                 shown["image"] = out
                 return out
 
-            errors, transfer, nan = self._score(frames, layout, post)
+            errors, transfer, nan = self._score(frames, v.layout, post)
             image = shown["image"] if need_image(st) else None
             if key in self.cache:  # this run only made the image
                 rec = self.cache[key]

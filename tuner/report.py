@@ -446,13 +446,15 @@ def variants_section(data: dict) -> str:
         cells += [f"<td>{fmt_err(v.get('error'))}</td>",
                   f"<td>{fmt_err(v.get('transfer_error'))}</td>",
                   f"<td>{fmt_int(v.get('nan'))}</td>",
-                  f"<td>{link(v.get('schedule'), 'JSON')}</td>"]
+                  f"<td>{link(v.get('schedule'), 'JSON')}"
+                  + (f", {link(v.get('c'), 'C')}" if v.get("c") else "") + "</td>"]
         cls = f' class="{" ".join(classes)}"' if classes else ""
         out.append(f"<tr{cls}>" + "".join(cells) + "</tr>")
     out.append("</tbody></table>")
     out.append('<p class="note">Ratio: frame time over the plain shader’s, with the paper’s '
                "rounded integer in brackets. Highlighted: the headline variants. Transfer: the "
-               "schedule tuned on path 1, applied unchanged to path 2.</p>")
+               "schedule tuned on path 1, applied unchanged to path 2. C: the variant as one "
+               "standalone C file (docs/backend_c.md#taking-a-tuned-shader-out).</p>")
     return "\n".join(out)
 
 

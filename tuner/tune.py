@@ -20,22 +20,30 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Protocol
 
+from shd_backend_c import api as backend
 from shd_lang import patterns
+from shd_lang.binding import Binding
 from shd_lang.diagnostics import InputError
 from shd_lang.fileio import atomic_write
-from shd_lang.rules.lower import lower
+from shd_lang.nan_report import lines, summary
 from shd_lang.scene import Scene, compile_scene
-from shd_render.frame import STREAM_SS, stream_seed, supersampled_program
+from shd_lang.variant import Choice, variant
+from shd_render.denoise import DenoiseUnavailable, require_denoiser
+from shd_render.frame import variant_seed
+from shd_render.images import write_image
+from shd_render.nan_debug import bad_pixels, trace_frame
 from shd_render.truth import program_key
 
 from .archive import Archive
 from .dirlock import LOCK_NAME, locked
 from .evaluate import CEvaluator
+from .executors import executor_workers, make_executor
 from .genome import family_counts, parse_genome
 from .machine import machine
 from .pareto import frontier, frontier_time_at
 from .problem import Problem, TuningSet
 from .remeasure import FrameHarness, FrameSettings, Measured
+from .report import write_report
 from .search import Progress, Search, SearchConfig
 
 STATE_VERSION = 1
@@ -135,44 +143,38 @@ def _require_report_tools() -> None:
 
 
 def tune(config: TuneConfig, out: Path, ui: UI = QuietUI()) -> dict:
-    from .executors import make_executor
-
     _require_report_tools()
     if config.minutes is not None and not config.minutes > 0:
         raise InputError("--minutes must be a positive number")
     out = Path(out)
-    dag = compile_scene(config.shader, Scene(config.geometry, config.parallax))
+    dag, binding = compile_scene(config.shader, Scene(config.geometry, config.parallax))
     key = program_key(dag)
     state = _check_dir(out, config.identity(key))
     if not config.search and not state["sessions"]:
         raise InputError(f"--no-search re-measures an existing tune, and {out} holds none yet")
     if config.denoise:
-        from shd_render.denoise import DenoiseUnavailable, _cv2
-
         try:
-            _cv2()
+            require_denoiser()
         except DenoiseUnavailable as exc:
             raise InputError(f"shd tune --denoise: {exc}") from None
     with make_executor(config.executor, config.workers) as ex, locked(out):
         # read again under the lock: a tune that ran meanwhile may have added a session
         state = _check_dir(out, config.identity(key))
-        outcomes, problem, archive, searches = _search(config, out, dag, key, state, ex, ui)
+        outcomes, problem, archive, searches = _search(config, out, dag, binding, key, state,
+                                                       ex, ui)
         ui.note("re-measuring the frontiers and the baselines on full frames")
-        result = _remeasure(config, out, dag, problem, archive, searches, ui)
+        result = _remeasure(config, out, problem, archive, searches, ui)
         result["search"] = _search_stats(state, archive, outcomes)
         result["version"] = STATE_VERSION
         result["command"] = config.command
         _write_json(out / "frontier.json", result)
-        from .report import write_report
-
         report = write_report(out)
     ui.note(f"report: {report}")
     return result
 
 
-def _search(config: TuneConfig, out: Path, dag, key: str, state: dict, ex, ui: UI):
-    from .executors import executor_workers
-
+def _search(config: TuneConfig, out: Path, dag, binding: Binding, key: str, state: dict, ex,
+            ui: UI):
     resumed = bool(state["sessions"])
     session = {"started": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "command": config.command,
                "wall_seconds": {}, "new": {}}
@@ -182,7 +184,7 @@ def _search(config: TuneConfig, out: Path, dag, key: str, state: dict, ex, ui: U
             f"{config.parallax}: program {key}, results in {out}")
     ui.note(f"tuning set: {config.tuning.points} points, ground truth of "
             f"{config.tuning.truth_samples} samples each")
-    problem = Problem.build(dag, config.tuning)
+    problem = Problem.build(dag, binding, config.tuning)
     ui.note(f"  {len(problem.space)} approximable nodes; ground truth "
             + ("from the cache" if problem.truth_cached else f"in {problem.truth_seconds:.1f} s"))
     archive = Archive(out / "archive.jsonl")
@@ -244,20 +246,21 @@ def _search_stats(state: dict, archive: Archive, outcomes: dict) -> dict:
     return stats
 
 
-def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Archive,
+def _remeasure(config: TuneConfig, out: Path, problem: Problem, archive: Archive,
                searches: list[SearchConfig], ui: UI) -> dict:
-    from shd_backend_c.measure import MeasurePool
-    from shd_render.images import write_image
-
     s = config.frames
+    dag, binding = problem.dag, problem.binding
     images = out / "images"
     sched_dir = out / "schedules"
-    images.mkdir(exist_ok=True)
-    sched_dir.mkdir(exist_ok=True)
+    c_dir = out / "c"
+    for d in (images, sched_dir, c_dir):
+        d.mkdir(exist_ok=True)
     failures = [{"search": r.search, "id": r.id, "reason": r.fitness.reason, "genome": r.genome}
                 for r in archive.records if not r.fitness.ok]
-    with MeasurePool(timeout=config.variant_timeout, memory_limit=config.variant_memory) as pool:
-        h = FrameHarness(dag, s, pool, out / "measured.jsonl", config.variant_timeout, ui.note)
+    with backend.MeasurePool(timeout=config.variant_timeout,
+                             memory_limit=config.variant_memory) as pool:
+        h = FrameHarness(dag, binding, s, pool, out / "measured.jsonl", config.variant_timeout,
+                         ui.note)
         truth = h.truth(s.time_frame, s.paths[0])
         write_image(images / f"truth-t{s.time_frame:g}.png", truth)
         for t in s.times:  # all ground truths first: each can take minutes, show it up front
@@ -271,30 +274,31 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
                  + (len(with_mc) if config.denoise else 0))
         count = iter(range(1, total + 1))
 
-        def measured(label: str, slug: str, program) -> dict:
+        def measured(label: str, slug: str, v) -> dict:
             ui.note(f"  [{next(count)}/{total}] {label}")
             png = images / f"{slug}.png"
-            m, image = h.measure(program, need_image=not png.exists())
+            m, image = h.measure(v, need_image=not png.exists())
             row = {"label": label, **m.to_json(), "image": None}
             if image is not None:
                 write_image(png, image)
             if m.ok:
                 row["image"] = f"images/{slug}.png"
                 if config.debug_nan and m.nan:
-                    row["nan_trace"] = _trace_nan(h, program, dag, images / f"{slug}-nan.png",
+                    row["nan_trace"] = _trace_nan(h, v, dag, images / f"{slug}-nan.png",
                                                   label, ui)
             else:
                 failures.append({"search": "re-measure", "id": None, "reason": m.reason,
                                  "genome": label})
             return row
 
-        plain = measured("plain", "plain", dag)
+        plain = measured("plain", "plain", variant(dag, binding))
         ss = {kind: [] for kind in SS_KINDS}
-        ss_seed = stream_seed(STREAM_SS, s.frame(s.time_frame, s.paths[0]))
+        main_frame = s.frame(s.time_frame, s.paths[0])
         for kind, (pattern, suffix) in SS_KINDS.items():
             for n in SS_COUNTS:
-                prog = supersampled_program(dag, n, ss_seed, pattern)
-                ss[kind].append({**measured(f"SS{n}{suffix}", f"ss{n}-{pattern}", prog),
+                choice = Choice.supersample(n, pattern)
+                v = variant(dag, binding, choice, variant_seed(choice, main_frame))
+                ss[kind].append({**measured(f"SS{n}{suffix}", f"ss{n}-{pattern}", v),
                                  "samples": n, "pattern": pattern})
         fronts = {}
         programs = {}
@@ -303,14 +307,15 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
             for r in front:
                 rid = r.id
                 genome = parse_genome(r.genome)
-                schedule = problem.space.schedule(genome)
-                path = sched_dir / f"{name}-{rid}.json"
-                atomic_write(path, schedule.dumps() + "\n")
-                prog = lower(dag, schedule, problem.sigmas, problem.lower_config()).dag
-                programs[(name, rid)] = prog
+                schedule = problem.schedule(genome)
+                atomic_write(sched_dir / f"{name}-{rid}.json", schedule.dumps() + "\n")
+                v = variant(dag, binding, Choice.smooth(schedule))
+                atomic_write(c_dir / f"{name}-{rid}.c", backend.standalone(backend.source(v)))
+                programs[(name, rid)] = v
                 fams, rhos = family_counts(genome, problem.space)
-                rows.append({**measured(f"{name} #{rid}", f"{name}-{rid}", prog),
+                rows.append({**measured(f"{name} #{rid}", f"{name}-{rid}", v),
                              "id": rid, "schedule": f"schedules/{name}-{rid}.json",
+                             "c": f"c/{name}-{rid}.c",
                              "tuning": {"time_us": r.fitness.time, "error": r.fitness.error},
                              "genes": fams, "rho": rhos})
             fronts[name] = rows
@@ -384,21 +389,17 @@ def _remeasure(config: TuneConfig, out: Path, dag, problem: Problem, archive: Ar
                                  ss["supersampling"], ss["paper_supersampling"])}
 
 
-def _trace_nan(harness: FrameHarness, program, source, mask_path: Path, label: str,
+def _trace_nan(harness: FrameHarness, v, source, mask_path: Path, label: str,
                ui: UI) -> dict | None:
     """--debug-nan: the first held-out frame of the variant with NaN or infinite pixels,
     traced to the nodes that produced them; its mask is written beside the image."""
-    from shd_lang.nan_report import lines, summary
-    from shd_render.images import write_image
-    from shd_render.nan_debug import bad_pixels, trace_frame
-
     s = harness.s
     for path in s.paths:
         for time in (s.time_frame, *[t for t in s.times if t != s.time_frame]):
-            image = harness.frame_image(program, time, path)
+            image = harness.frame_image(v, time, path)
             if image is None or not len(bad_pixels(image)):
                 continue
-            ft = trace_frame(program, s.frame(time, path), image)
+            ft = trace_frame(v.dag, s.frame(time, path), image)
             write_image(mask_path, ft.mask())
             ui.note(f"  {label}: frame t = {time:g}, path {path}")
             for line in lines(ft.trace, ft.total, "pixels", ft.where, ft.backend_only, source):

@@ -9,9 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from shd_backend_c.build import BuildError, build
-from shd_backend_c.emit import Layout
-from shd_backend_c.measure import Job, MeasurePool
+from shd_backend_c.api import Job, MeasurePool, build_or_reason
+from shd_lang.binding import Layout
 
 _POOL: MeasurePool | None = None
 
@@ -25,15 +24,6 @@ def _pool(memory: int | None = None) -> MeasurePool:
     if _POOL is None:
         _POOL = MeasurePool(memory_limit=memory)
     return _POOL
-
-
-def build_or_reason(source: str) -> tuple[str | None, str | None]:
-    """(library path, None), or (None, the reason it could not be built)."""
-    try:
-        return str(build(source)), None
-    except BuildError as exc:
-        first = (exc.stderr or "").strip().splitlines()[:3]
-        return None, "build error: " + "; ".join([str(exc).splitlines()[0], *first])
 
 
 def run_outputs(source: str, layout: Layout, varying: np.ndarray, uniform: np.ndarray,
