@@ -3,34 +3,16 @@ from __future__ import annotations
 
 import argparse
 
-from shd_lang.patterns import DEFAULT as DEFAULT_PATTERN
-from shd_lang.patterns import PATTERNS
 from shd_render.truth import SAMPLES as TRUTH_SAMPLES
 
 from . import commands, render, tune
-
-
-def repl_cmd(args):
-    from .repl import cmd_repl
-
-    return cmd_repl(args)
+from .repl import cmd_repl
+from .variant_args import add_choice_options, add_program_options
 
 
 EPILOG = """\
 exit codes: 0 ok, 1 error in the program or its inputs, 2 usage error, 70 internal error.
 Run 'shd COMMAND --help' for the options of one command."""
-
-
-RULE_HELP = ("one rule for every node: exact, dorn, gaussian, gaussian:rho=affine|sampled, box, "
-             "tent, truncated, mc:N (N in 2,4,8,16,32); where an op has no such rule, gaussian "
-             "falls back to box, then exact ('shd rules' lists them)")
-SCHEDULE_HELP = "a saved schedule: per-node rule choices by node id ('shd dag' shows ids)"
-
-
-def add_smoothing_choice(p: argparse.ArgumentParser) -> None:
-    """--rule and --schedule, the same on every command that smooths."""
-    p.add_argument("--rule", metavar="RULE", help=RULE_HELP)
-    p.add_argument("--schedule", metavar="FILE.json", help=SCHEDULE_HELP)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -45,19 +27,26 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="type-check a .shd file and report every error",
                        description="Parse and type-check FILE and everything it imports. "
                        "Builds the entry function if the file has one; a library module "
-                       "without 'main' has all its functions checked.")
+                       "without 'main' has all its functions checked. With --scene, the "
+                       "shader bound to the scene; with a variant option, that variant is "
+                       "lowered too (a schedule that does not fit the program is an error).")
     c.add_argument("file", metavar="FILE.shd")
-    c.add_argument("--entry", metavar="NAME", help="entry function to build (default: main, "
-                   "if defined)")
+    add_program_options(c, entry_help="entry function to build (default: main, if defined)",
+                        entry_default=None)
+    add_choice_options(c)
     c.set_defaults(handler=commands.cmd_check)
 
     d = sub.add_parser("dag", help="print the typed scalar DAG of a program, one node a line",
-                       description="Print the DAG of the entry function after inlining, "
-                       "unrolling, scalarizing, constant folding and common-subexpression "
-                       "elimination: node count, then one line per node (index, kind, op, "
-                       "arguments, source location, structural id).")
+                       description="Print the DAG of the entry function (or, with --scene, of "
+                       "the shader bound to the scene) after inlining, unrolling, scalarizing, "
+                       "constant folding and common-subexpression elimination: node count, "
+                       "then one line per node (index, kind, op, arguments, source location, "
+                       "structural id). With --rule, --schedule or --supersample: the DAG of "
+                       "that variant (a smoothed one's outputs are the means, then the "
+                       "variances).")
     d.add_argument("file", metavar="FILE.shd")
-    d.add_argument("--entry", metavar="NAME", default="main", help="entry function (default: main)")
+    add_program_options(d)
+    add_choice_options(d)
     d.set_defaults(handler=commands.cmd_dag)
 
     e = sub.add_parser("eval", help="evaluate (and smooth) a program at one point",
@@ -74,13 +63,15 @@ def build_parser() -> argparse.ArgumentParser:
                        "-i y=20.5:0.5 -i t=0 --rule gaussian --truth 100000",
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     e.add_argument("file", metavar="FILE.shd")
-    e.add_argument("--entry", metavar="NAME", default="main", help="entry function (default: main)")
+    add_program_options(e)
     e.add_argument("--input", "-i", metavar="NAME=VALUE", action="append", default=[],
-                   help="value of one entry parameter (repeat for each)")
-    add_smoothing_choice(e)
+                   help="value of one entry parameter (repeat for each); with --scene, x, y, "
+                   "t and path, x and y random with sigma 0.5 unless a NAME=MEAN:SIGMA says")
+    add_choice_options(e)
     e.add_argument("--truth", type=int, metavar="N",
-                   help="also print a seeded N-sample Monte-Carlo estimate of the convolution "
-                   "and the rule's error against it")
+                   help="also print the ground truth (the mean over the random inputs' "
+                   "Gaussians: two seeded estimates of N pattern samples each, with their own "
+                   "error) and the rule's error against it")
     e.add_argument("--backend", choices=("interp", "c"), default="interp",
                    help="interp: the numpy reference interpreter (default); c: emit C, build "
                    "it with gcc (cached) and run it through ctypes")
@@ -92,22 +83,35 @@ def build_parser() -> argparse.ArgumentParser:
                    "(op and source line:col), traced by the interpreter")
     e.set_defaults(handler=commands.cmd_eval)
 
-    c = sub.add_parser("emit-c", help="write the C translation unit of a (smoothed) program",
-                       description="Emit the C code of FILE's entry function, smoothed if "
-                       "--sigma gives a random input (with --rule, default gaussian, or "
-                       "--schedule). The entry point it exports: docs/backend_c.md#the-generated-file.")
+    c = sub.add_parser("emit-c", help="write the C translation unit of a program's variant",
+                       description="Emit the C code of FILE's entry function, or with --scene "
+                       "of the shader bound to the scene (x, y per pixel with sigma 0.5, t and "
+                       "path per-call uniforms): plain, or smoothed if a random input is given "
+                       "(--sigma, or a scene; with --rule, default gaussian, or --schedule, "
+                       "e.g. one that shd tune saved), or supersampled (--supersample N). The "
+                       "entry point it exports: docs/backend_c.md#the-generated-file.",
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       epilog="examples:\n  shd emit-c examples/checkerboard.shd --scene plane "
+                       "--parallax ripples --schedule out/tune/schedules/ours-12.json "
+                       "--no-variance --standalone -o ours.c\n  shd emit-c examples/rings.shd "
+                       "--sigma x=0.5 --sigma y=0.5 --varying x,y -o rings.c")
     c.add_argument("file", metavar="FILE.shd")
     c.add_argument("-o", "--output", required=True, metavar="OUT.c",
                    help="C file to write (written atomically)")
-    c.add_argument("--entry", metavar="NAME", default="main", help="entry function (default: main)")
+    add_program_options(c)
     c.add_argument("--sigma", action="append", default=[], metavar="NAME=SIGMA",
-                   help="standard deviation of a random input (vectors: a comma list)")
+                   help="without --scene: standard deviation of a random input (vectors: a "
+                   "comma list)")
     c.add_argument("--varying", metavar="NAMES",
-                   help="comma list of per-point inputs; the others are per-call uniforms "
-                   "(default: every input is per-point)")
-    add_smoothing_choice(c)
+                   help="without --scene: comma list of per-point inputs; the others are "
+                   "per-call uniforms (default: every input is per-point)")
+    add_choice_options(c)
     c.add_argument("--no-variance", action="store_true",
                    help="compute only the smoothed means (what a renderer needs)")
+    c.add_argument("--standalone", action="store_true",
+                   help="paste backend_c/prelude.h into the file instead of #including it, so "
+                   "that plain gcc builds it anywhere (gcc -O2 -fopenmp -shared -fPIC OUT.c "
+                   "-lm)")
     c.set_defaults(handler=commands.cmd_emit_c)
 
     rp = sub.add_parser(
@@ -125,11 +129,11 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--load", action="append", default=[], metavar="FILE.shd",
                     help="load a file's functions first (repeatable)")
     rp.add_argument("--truth", type=int, metavar="N",
-                    help="Monte-Carlo samples of the ground truth when several input lanes are "
-                    "random (default: 200000; one random lane uses quadrature)")
+                    help="samples in each of the ground truth's two estimates when several "
+                    "input lanes are random (default: 200000; one random lane uses quadrature)")
     rp.add_argument("--no-history", action="store_true",
                     help="do not read or write ~/.shd_history")
-    rp.set_defaults(handler=repl_cmd)
+    rp.set_defaults(handler=cmd_repl)
 
     ru = sub.add_parser("rules", help="list the smoothing rules of every op",
                         description="Print, for every op, the smoothing rules it has (a "
@@ -152,24 +156,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("file", metavar="FILE.shd")
     r.add_argument("-o", "--output", required=True, metavar="OUT.png|OUT.exr",
                    help="image to write (written atomically: a failed render leaves it as it was)")
-    r.add_argument("--scene", choices=("plane", "sphere", "saddle"),
-                   help="geometry to put the shader on")
-    r.add_argument("--parallax", default="none", choices=("none", "bumps", "ripples"),
-                   help="parallax mapping (default: none; needs --scene)")
+    add_program_options(r)
     r.add_argument("--camera-path", type=int, default=1, choices=(1, 2),
                    help="camera path (default: 1)")
-    r.add_argument("--entry", metavar="NAME", default="main",
-                   help="entry function of a pixel shader (default: main)")
     r.add_argument("--size", default="480x320", metavar="WxH", help="image size (default: 480x320)")
     r.add_argument("--time", type=float, default=0.0, metavar="T",
                    help="time t, a per-frame uniform (default: 0)")
-    add_smoothing_choice(r)
-    r.add_argument("--supersample", type=int, metavar="N", help="N-sample supersampling baseline")
-    r.add_argument("--ss-pattern", choices=PATTERNS, default=DEFAULT_PATTERN,
-                   help="how --supersample and mc:N rules draw their samples: a fixed pattern "
-                   "computed at compile time and decorrelated per pixel (lattice, the default; "
-                   "sobol, which needs scipy; stratified), or random, independent draws per "
-                   "sample as the paper's baseline (docs/smoothing.md#sample-patterns)")
+    add_choice_options(r)
     r.add_argument("--ground-truth", action="store_true",
                    help="render the ground truth (cached by program, frame, size and samples): "
                    "the mean of two independent estimates, with its own error printed")
@@ -219,10 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("file", metavar="FILE.shd")
     t.add_argument("-o", "--output", required=True, metavar="DIR",
                    help="result directory (created; resumed if it holds this tune)")
-    t.add_argument("--scene", default="plane", choices=("plane", "sphere", "saddle"),
-                   help="geometry (default: plane)")
-    t.add_argument("--parallax", default="none", choices=("none", "bumps", "ripples"),
-                   help="parallax mapping (default: none)")
+    add_program_options(t, scene_default="plane")
     t.add_argument("--minutes", type=float, metavar="M",
                    help="wall-clock budget of the two searches (default: none; the searches "
                    "stop after --generations)")

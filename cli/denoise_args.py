@@ -2,6 +2,8 @@
 read into denoiser settings (render/denoise.Setting) with usage errors for bad values."""
 from __future__ import annotations
 
+from shd_render.denoise import H_COARSE, LEVELS, MAX_LEVELS, grid
+
 from .errors import UsageError
 
 
@@ -23,8 +25,6 @@ def settings(hs: str | None, coarse: str | None, levels: str | None, single: boo
             if value is not None:
                 raise UsageError(f"{option} needs --denoise")
         return []
-    from shd_render.denoise import H_COARSE, LEVELS, MAX_LEVELS, grid
-
     h_list = _numbers("--denoise", hs, float, "strengths like 5,10,15")
     c_list = _numbers("--denoise-coarse", coarse, float, "strengths like 3,10") \
         if coarse is not None else [H_COARSE]

@@ -1,25 +1,25 @@
 """`shd render` and `shd compare`."""
 from __future__ import annotations
 
-import importlib.util
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from shd_lang.compile import compile_file
 from shd_lang.diagnostics import InputError
-from shd_lang.scene import Scene, compile_scene
-from shd_lang.types import FLOAT, VEC3
-from shd_render.errors import heat_map, rmse
-from shd_render.frame import (STREAM_SS, Frame, render, smoothed_program, stream_seed,
-                              supersampled_program)
+from shd_lang.nan_report import lines as nan_lines
+from shd_lang.variant import Choice, variant
+from shd_render.denoise import DenoiseUnavailable, require_denoiser, timed_denoise
+from shd_render.image_error import heat_map, rmse
+from shd_render.frame import Frame, render, variant_seed
 from shd_render.images import SUFFIXES, read_image, write_image
+from shd_render.nan_debug import trace_frame
 from shd_render.truth import ground_truth
 
 from . import denoise_args
 from .errors import UsageError
 from .outputs import check_output
+from .variant_args import choice_from_args, describe, pixel_program
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -31,22 +31,6 @@ def parse_size(text: str) -> tuple[int, int]:
     if not sep or width <= 0 or height <= 0 or width * height > 64_000_000:
         raise UsageError(f"--size '{text}': expected WxH with positive sizes, e.g. 480x320")
     return width, height
-
-
-def _pixel_program(args):
-    """A pixel shader without a scene: main(float x, float y[, float t])."""
-    dag = compile_file(args.file, args.entry)
-    names = {d.name for d in dag.inputs}
-    if not {"x", "y"} <= names or names - {"x", "y", "t"}:
-        raise InputError(f"'{dag.entry}' must take float x, float y and optionally float t "
-                         f"(or use --scene with a shader that defines 'shade'); it takes "
-                         f"{', '.join(sorted(names)) or 'nothing'}")
-    for d in dag.inputs:
-        if d.type != FLOAT:
-            raise InputError(f"parameter '{d.name}' of '{dag.entry}' must be a float, not {d.type}")
-    if dag.out_type not in (FLOAT, VEC3):
-        raise InputError(f"'{dag.entry}' must return float or vec3 to render, not {dag.out_type}")
-    return dag
 
 
 def _nan_mask_path(args, out: Path) -> Path | None:
@@ -65,12 +49,8 @@ def _nan_mask_path(args, out: Path) -> Path | None:
 
 
 def _debug_nan(program, frame: Frame, image: np.ndarray, mask: Path | None, source) -> None:
-    from shd_render.nan_debug import trace_frame
-
-    from shd_lang.nan_report import lines
-
     ft = trace_frame(program, frame, image)
-    for line in lines(ft.trace, ft.total, "pixels", ft.where, ft.backend_only, source):
+    for line in nan_lines(ft.trace, ft.total, "pixels", ft.where, ft.backend_only, source):
         print(line, file=sys.stderr)
     if mask is not None:
         write_image(mask, ft.mask())
@@ -78,66 +58,44 @@ def _debug_nan(program, frame: Frame, image: np.ndarray, mask: Path | None, sour
 
 
 def cmd_render(args) -> int:
-    from .commands import schedule_from_args
-
     width, height = parse_size(args.size)
     out = Path(args.output)
     if out.suffix.lower() not in SUFFIXES:
         raise UsageError(f"-o '{out}': the image must end in .png or .exr")
     check_output(out, "-o", [args.file, args.schedule])
-    modes = [m for m in ("rule", "schedule", "supersample", "ground_truth") if getattr(args, m)]
-    if len(modes) > 1:
+    if args.ground_truth and any(getattr(args, m) is not None
+                                 for m in ("rule", "schedule", "supersample")):
         raise UsageError("choose one of --rule, --schedule, --supersample, --ground-truth")
-    if args.supersample is not None and not 1 <= args.supersample <= 4096:
-        raise UsageError("--supersample needs 1 to 4096 samples")
+    choice = choice_from_args(args, Choice.plain())
     if args.samples < 1:
         raise UsageError("--samples must be positive")
-    if args.ss_pattern == "sobol" and importlib.util.find_spec("scipy") is None:
-        raise UsageError("--ss-pattern sobol needs scipy: pip install 'shd-smooth[qmc]'")
     if args.threads < 1:
         raise UsageError("--threads must be positive")
     denoiser = denoise_args.settings(args.denoise, args.denoise_coarse, args.denoise_levels,
                                      single=True)
     if denoiser:
-        from shd_render.denoise import DenoiseUnavailable, _cv2
-
         if args.ground_truth:
             raise UsageError("--denoise applies to rendered variants, not to --ground-truth")
         try:
-            _cv2()
+            require_denoiser()
         except DenoiseUnavailable as exc:
             raise UsageError(f"--denoise: {exc}") from None
     mask = _nan_mask_path(args, out)
-    if args.scene:
-        dag = compile_scene(args.file, Scene(args.scene, args.parallax))
-    else:
-        if args.parallax != "none":
-            raise UsageError("--parallax needs --scene")
-        dag = _pixel_program(args)
+    dag, binding = pixel_program(args)
     frame = Frame(width, height, args.time, args.camera_path)
-    what = "plain"
     if args.ground_truth:
-        t = ground_truth(dag, frame, args.samples, args.backend, args.threads)
+        t = ground_truth(dag, binding, frame, args.samples, args.backend, args.threads)
         image, seconds = t.image, t.seconds
         what = (f"ground truth, 2 x {args.samples} samples, its own RMSE {t.own_rmse:.2g}"
                 + (" (cached)" if t.cached else ""))
     else:
-        program = dag
-        schedule = schedule_from_args(args)
-        if schedule is not None:
-            program = smoothed_program(dag, schedule, args.ss_pattern)
-            what = f"smoothed: {args.rule or args.schedule}"
-        elif args.supersample:
-            program = supersampled_program(dag, args.supersample, stream_seed(STREAM_SS, frame),
-                                           args.ss_pattern)
-            what = f"supersampled, {args.supersample} samples, {args.ss_pattern} pattern"
-        result = render(program, frame, args.backend, args.threads)
+        v = variant(dag, binding, choice, variant_seed(choice, frame))
+        what = describe(args, choice)
+        result = render(v, frame, args.backend, args.threads)
         image, seconds = result.image, result.seconds
         if args.debug_nan:
-            _debug_nan(program, frame, image, mask, dag)
+            _debug_nan(v.dag, frame, image, mask, dag)
         if denoiser:
-            from shd_render.denoise import timed_denoise
-
             st = denoiser[0]
             image, dn_seconds = timed_denoise(image, st.h, 1, st.h_coarse, st.levels)
             what += f", denoised ({st.label()}; {dn_seconds * 1e3:.1f} ms of the time)"

@@ -6,6 +6,13 @@ import shlex
 import sys
 from pathlib import Path
 
+from tqdm import tqdm
+
+from shd_lang.diagnostics import InputError
+from shd_tuner.problem import TuningSet
+from shd_tuner.remeasure import FrameSettings
+from shd_tuner.tune import TuneConfig, tune
+
 from . import denoise_args
 from .errors import UsageError
 from .render import parse_size
@@ -29,8 +36,6 @@ class BarUI:
     def progress(self, p) -> None:
         if not self.enabled:
             return
-        from tqdm import tqdm
-
         if self.search != p.search:
             self.close()
             self.search = p.search
@@ -49,13 +54,7 @@ class BarUI:
 
 
 def cmd_tune(args) -> int:
-    from shd_tuner.problem import TuningSet
-    from shd_tuner.remeasure import FrameSettings
-    from shd_tuner.tune import TuneConfig, tune
-
     if not Path(args.file).is_file():
-        from shd_lang.diagnostics import InputError
-
         what = "it is a directory" if Path(args.file).is_dir() else "no such file"
         raise InputError(f"cannot read '{args.file}': {what}")
     width, height = parse_size(args.size)

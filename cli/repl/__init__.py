@@ -3,9 +3,11 @@ from __future__ import annotations
 
 import os
 import sys
+import traceback
 
 from shd_lang.diagnostics import ShdError
 
+from ..errors import UsageError
 from .commands import handle, help_text
 from .reader import Reader
 from .session import ReplError, Session
@@ -17,8 +19,6 @@ def cmd_repl(args) -> int:
     session = Session()
     if args.truth is not None:
         if args.truth < 100:
-            from ..errors import UsageError
-
             raise UsageError("--truth needs at least 100 samples")
         session.truth_samples = args.truth
     history = None if args.no_history else os.path.expanduser("~/.shd_history")
@@ -63,8 +63,6 @@ def loop(session: Session, reader: Reader, out, err) -> int:
             print(f"internal error: {type(exc).__name__}: {exc} (a bug in shd; the session "
                   "goes on)", file=err)
             if os.environ.get("SHD_TRACEBACK"):
-                import traceback
-
                 traceback.print_exc()
             failed = True
         out.flush()

@@ -3,15 +3,26 @@
 them and carries on."""
 from __future__ import annotations
 
+import difflib
 import shlex
 
 import numpy as np
 
+from shd_backend_c.api import source
+from shd_lang.binding import Binding
 from shd_lang.diagnostics import InputError
+from shd_lang.interp import evaluate
+from shd_lang.ops import OPS
+from shd_lang.rules import registry
+from shd_lang.variant import Choice, variant
+
+from ..dag_listing import dag_lines
 
 from . import compare
-from .reader import _FUNC_HEAD
-from .session import _DECL, Expression, ReplError, Session, inputs_of
+from .pixel import pixel
+from .plot import plot
+from .reader import FUNC_HEAD
+from .session import DECLARATION, Expression, ReplError, Session, inputs_of
 
 HELP = [
     ("x ~ 0.3 ± 0.25", "declare a random input (Gaussian; '+-' works too); vectors: "
@@ -40,7 +51,8 @@ HELP = [
     (":pixel examples/checkerboard.shd 240 160 scene=plane parallax=ripples t=0",
      "evaluate a shader at a pixel of a scene: every rule against the ground truth "
      "(sigma 0.5 px)"),
-    (":truth 100000", "Monte-Carlo samples of the ground truth when several lanes are random"),
+    (":truth 100000", "samples in each of the ground truth's two estimates when several lanes "
+     "are random"),
     (":help", "this list"),
     (":quit", "leave (so does end of input, Ctrl-D)"),
 ]
@@ -63,10 +75,10 @@ def handle(session: Session, text: str, out) -> bool:
     if stripped.startswith(":"):
         return command(session, stripped[1:], out)
     file = session.next_file()
-    if _FUNC_HEAD.match(stripped) or stripped.startswith("import "):
+    if FUNC_HEAD.match(stripped) or stripped.startswith("import "):
         names = session.define(text, file)
         print(f"defined {', '.join(names)}", file=out)
-    elif _DECL.match(stripped) and not stripped.startswith(("(", "-")):
+    elif DECLARATION.match(stripped) and not stripped.startswith(("(", "-")):
         inp = session.declare(stripped, file)
         print(inp.describe(), file=out)
     else:
@@ -79,8 +91,6 @@ def evaluate_expression(session: Session, text: str, file: str, out) -> None:
     session.last = Expression(text, file, dag)
     means, sigmas = inputs_of(dag, session)
     if not sigmas:
-        from shd_lang.interp import evaluate
-
         value = evaluate(dag, means, 1)[:, 0]
         print(f"{dag.out_type} {compare.vec(value)}  (no random input: nothing to smooth; declare "
               "one with x ~ MEAN ± SIGMA)", file=out)
@@ -106,8 +116,6 @@ def command(session: Session, text: str, out) -> bool:
         return False
     fn = COMMANDS.get(name)
     if fn is None:
-        import difflib
-
         close = difflib.get_close_matches(name, list(COMMANDS), n=1)
         hint = f"; did you mean ':{close[0]}'?" if close else "; :help lists the commands"
         raise ReplError(f"unknown command ':{name}'{hint}")
@@ -138,10 +146,6 @@ def cmd_show(session, args, out):
 
 
 def cmd_rules(session, args, out):
-    from shd_lang.ops import OPS
-    from shd_lang.rules import registry
-
-    registry._load()
     ops = args or sorted(op for op in OPS if registry.rules_for(op))
     for op in ops:
         if op not in OPS:
@@ -179,50 +183,42 @@ def cmd_load(session, args, out):
 
 
 def cmd_dag(session, args, out):
-    from ..commands import dag_lines
-
     last = _need_last(session)
     print("\n".join(dag_lines(last.dag, f"{last.text.strip()}")), file=out)
 
 
-def _smoothed_dag(session, want_variance=True):
-    from shd_lang.rules.lower import LowerConfig, lower
-
+def _smoothed(session):
+    """The last expression and its variant under the session's rules."""
     last = _need_last(session)
     means, sigmas = inputs_of(last.dag, session)
     if not sigmas:
         raise ReplError("no random input in the last expression: nothing is smoothed")
-    cfg = LowerConfig(want_variance=want_variance,
-                      sample_points={k: np.asarray(v, float).reshape(-1, 1) for k, v in means.items()})
-    return last, lower(last.dag, session.schedule(last.dag), sigmas, cfg).dag
+    v = variant(last.dag, Binding.of_inputs(last.dag, sigmas),
+                Choice.smooth(session.schedule(last.dag)), variance=True,
+                sample_points={k: np.asarray(x, float).reshape(-1, 1) for k, x in means.items()})
+    return last, v
 
 
 def cmd_smoothed(session, args, out):
-    from ..commands import dag_lines
-
-    last, dag = _smoothed_dag(session)
-    print("\n".join(dag_lines(dag, f"{last.text.strip()}, {session.describe_rules()}")), file=out)
+    last, v = _smoothed(session)
+    print("\n".join(dag_lines(v.dag, f"{last.text.strip()}, {session.describe_rules()}")),
+          file=out)
 
 
 def cmd_c(session, args, out):
-    from shd_backend_c.emit import emit
-
-    _, dag = _smoothed_dag(session)
-    source, _ = emit(dag)
-    print(source.rstrip(), file=out)
+    _, v = _smoothed(session)
+    print(source(v).rstrip(), file=out)
 
 
 def cmd_truth(session, args, out):
     if len(args) != 1 or not args[0].isdigit() or int(args[0]) < 100:
-        raise ReplError("usage: :truth N, with N >= 100 Monte-Carlo samples")
+        raise ReplError("usage: :truth N, with N >= 100 samples")
     session.truth_samples = int(args[0])
-    print(f"ground truth: {session.truth_samples} Monte-Carlo samples when several lanes are "
+    print(f"ground truth: 2 x {session.truth_samples} pattern samples when several lanes are "
           "random", file=out)
 
 
 def cmd_plot(session, args, out):
-    from .plot import plot
-
     if len(args) != 4:
         raise ReplError("usage: :plot INPUT LO HI OUT.png, e.g. :plot x -1 2 fract.png")
     name, lo, hi, path = args
@@ -236,8 +232,6 @@ def cmd_plot(session, args, out):
 
 
 def cmd_pixel(session, args, out):
-    from .pixel import pixel
-
     print(pixel(session, args), file=out)
 
 

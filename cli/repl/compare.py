@@ -3,8 +3,9 @@ ground truth (the convolution with the inputs' Gaussians) and each rule's error.
 
 The ground truth is a quadrature when one input lane is random (the trapezoid rule on
 ±8 sigma with 1,000,001 points: across a jump its error is of the order of the spacing times
-the jump, ~2e-6 on E[fract(x)], against 2.4e-5 with 40,001 points) and a seeded Monte-Carlo
-estimate otherwise (its standard error is printed).
+the jump, ~2e-6 on E[fract(x)], against 2.4e-5 with 40,001 points) and otherwise the ground
+truth every other part of shd uses (shd_render.truth: two seeded estimates from the sample
+pattern, whose half-difference, its own error, is printed).
 """
 from __future__ import annotations
 
@@ -15,12 +16,14 @@ import numpy as np
 from shd_lang.dag import Dag
 from shd_lang.diagnostics import ShdError
 from shd_lang.interp import evaluate
-from shd_lang.rules.lower import LowerConfig, lower
+from shd_lang.binding import Binding
+from shd_lang.rules import registry
 from shd_lang.rules.schedule import RuleChoice, Schedule
+from shd_lang.variant import Choice, variant
+from shd_render.truth import point_truth
 
-from .session import fmt
+from .session import MC_SHOWN, fmt
 
-RULES = ("exact", "dorn", "gaussian", "box", "tent", "truncated", "mc")
 QUAD_POINTS = 1_000_001
 QUAD_REACH = 8.0
 CHUNK = 50_000  # samples evaluated at once (memory: one array per DAG node)
@@ -36,12 +39,11 @@ class Row:
 
 def smoothed(dag: Dag, schedule: Schedule, means: dict, sigmas: dict) -> tuple[np.ndarray, np.ndarray]:
     """(mean, std) lanes of the smoothed program at the given (possibly arrays of) means."""
-    config = LowerConfig(sample_points={k: np.asarray(v, float).reshape(_lanes(dag, k), -1)
-                                        for k, v in means.items()})
-    sm = lower(dag, schedule, sigmas, config)
-    out = evaluate(sm.dag, means)
-    k = len(sm.means)
-    return out[:k], np.sqrt(np.maximum(out[k:], 0.0))
+    v = variant(dag, Binding.of_inputs(dag, sigmas), Choice.smooth(schedule), variance=True,
+                sample_points={k: np.asarray(x, float).reshape(_lanes(dag, k), -1)
+                               for k, x in means.items()})
+    out = evaluate(v.dag, means)
+    return out[:v.means], np.sqrt(np.maximum(out[v.means:], 0.0))
 
 
 def _lanes(dag: Dag, name: str) -> int:
@@ -58,9 +60,9 @@ def rows(dag: Dag, means: dict, sigmas: dict, current: Schedule | None,
             return [_row("current", dag, current, means, sigmas)]
         rule = RuleChoice.parse(chosen)
         return [_row(chosen, dag, Schedule.uniform(rule), means, sigmas)]
-    for rule in RULES:
-        sched = Schedule.uniform(RuleChoice("mc", (("n", "32"),)) if rule == "mc" else rule)
-        out.append(_row(rule if rule != "mc" else "mc:32", dag, sched, means, sigmas))
+    for rule in registry.UNIFORM_RULES:
+        label = MC_SHOWN if rule == registry.MC else rule
+        out.append(_row(label, dag, Schedule.uniform(label), means, sigmas))
     if current is not None:
         out.append(_row("current", dag, current, means, sigmas))
     return out
@@ -78,35 +80,35 @@ def _row(label, dag, sched, means, sigmas) -> Row:
 class Truth:
     mean: np.ndarray  # (lanes, points)
     std: np.ndarray
-    stderr: np.ndarray | None  # Monte Carlo only
+    stderr: np.ndarray | None  # the estimate's own error (sampled truths only)
     how: str
-    nan_share: float
+    nan_share: float  # of `nan_of` that are NaN or infinite
+    nan_of: str = "of the samples"
 
 
-def truth(dag: Dag, means: dict, sigmas: dict, samples: int, seed: int = 0,
+def truth(dag: Dag, means: dict, sigmas: dict, samples: int,
           quad_points: int = QUAD_POINTS) -> Truth:
     """The convolution of `dag` with the inputs' Gaussians, at P points (means may be arrays
-    of P values per lane)."""
+    of P values per lane): a quadrature for one random lane, else the ground truth of
+    shd_render.truth (two pattern estimates of `samples` each)."""
     lanes = [(d.name, i, s) for d in dag.inputs for i, s in enumerate(sigmas.get(d.name, ()))
              if s > 0]
     base = {d.name: np.atleast_1d(np.asarray(means[d.name], float)) for d in dag.inputs}
     base = {k: v.reshape(_lanes(dag, k), -1) for k, v in base.items()}
     points = max(v.shape[1] for v in base.values()) if base else 1
-    if len(lanes) == 1:
-        z = np.linspace(-QUAD_REACH, QUAD_REACH, quad_points)
-        w = np.exp(-0.5 * z * z)
-        w[0] *= 0.5
-        w[-1] *= 0.5
-        w /= w.sum()
-        how = f"quadrature, {quad_points} points on ±{QUAD_REACH:g} sigma"
-        jitter = {lanes[0][:2]: z * lanes[0][2]}
-        n = len(z)
-    else:
-        rng = np.random.default_rng(seed)
-        n = samples
-        w = np.full(n, 1.0 / n)
-        how = f"Monte Carlo, {n} samples"
-        jitter = {(name, i): s * rng.standard_normal(n) for name, i, s in lanes}
+    if len(lanes) != 1:
+        t = point_truth(dag, Binding.of_inputs(dag, sigmas), base, points, samples)
+        bad = float(np.mean(~np.isfinite(t.image))) if t.image.size else 0.0
+        return Truth(t.image, np.sqrt(np.maximum(t.variance, 0.0)), t.own_error,
+                     f"2 x {samples} pattern samples", bad, "of the truth's values")
+    z = np.linspace(-QUAD_REACH, QUAD_REACH, quad_points)
+    w = np.exp(-0.5 * z * z)
+    w[0] *= 0.5
+    w[-1] *= 0.5
+    w /= w.sum()
+    how = f"quadrature, {quad_points} points on ±{QUAD_REACH:g} sigma"
+    jitter = {lanes[0][:2]: z * lanes[0][2]}
+    n = len(z)
     lanes_out = None
     s1 = s2 = None
     bad = 0
@@ -128,8 +130,7 @@ def truth(dag: Dag, means: dict, sigmas: dict, samples: int, seed: int = 0,
     nan_share = bad / (lanes_out * n * points)
     mean = s1
     var = np.maximum(s2 - mean * mean, 0.0)
-    stderr = np.sqrt(var / n) if len(lanes) != 1 else None
-    return Truth(mean, np.sqrt(var), stderr, how, nan_share)
+    return Truth(mean, np.sqrt(var), None, how, nan_share, "of the samples")
 
 
 def vec(v) -> str:
@@ -170,7 +171,7 @@ def table(rs: list[Row], t: Truth | None, marked: str) -> str:
     if t is not None:
         note = f"truth: {t.how}"
         if t.nan_share:
-            note += f"; warning: {100 * t.nan_share:.2g}% of the samples are NaN or infinite"
+            note += f"; warning: {100 * t.nan_share:.2g}% {t.nan_of} are NaN or infinite"
         lines.append(note)
     return "\n".join(lines)
 

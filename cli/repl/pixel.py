@@ -6,7 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from shd_lang.compile import compile_file
-from shd_lang.scene import GEOMETRIES, PARALLAX, PIXEL_SIGMA, Scene, compile_scene
+from shd_lang.binding import Binding
+from shd_lang.interp import evaluate
+from shd_lang.scene import GEOMETRIES, PARALLAX, Scene, compile_scene
 
 from . import compare
 from .session import ReplError, Session
@@ -45,7 +47,7 @@ def pixel(session: Session, args: list[str]) -> str:
     if parallax not in PARALLAX:
         raise ReplError(f"unknown parallax '{parallax}' (parallax: {', '.join(PARALLAX)})")
     if scene is not None:
-        dag = compile_scene(file, Scene(scene, parallax))
+        dag = compile_scene(file, Scene(scene, parallax)).dag
     else:
         if "parallax" in opts:
             raise ReplError("parallax= needs scene=")
@@ -56,9 +58,7 @@ def pixel(session: Session, args: list[str]) -> str:
         raise ReplError(f"'{dag.entry}' must take float x, float y (and optionally t, path), or "
                         "give scene= for a shader defining 'shade'")
     means = {d.name: np.array([values[d.name]]) for d in dag.inputs}
-    sigmas = {"x": (PIXEL_SIGMA,), "y": (PIXEL_SIGMA,)}
-    from shd_lang.interp import evaluate
-
+    sigmas = Binding.pixels().sigma_map()  # a pixel shader's, and a scene's
     plain = evaluate(dag, means, 1)[:, 0]
     where = f"scene={scene} parallax={parallax}" if scene else "pixel shader"
     head = (f"{file} at pixel ({x:g}, {y:g}), {where}, t={t:g}, path {path}: "

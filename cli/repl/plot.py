@@ -31,7 +31,7 @@ def plot(session: Session, last: Expression, name: str, lo: float, hi: float, pa
     if out.suffix.lower() != ".png":
         raise ReplError(f"'{path}': the plot is written as .png")
     try:
-        import matplotlib
+        import matplotlib  # an optional dependency (the plot extra)
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:

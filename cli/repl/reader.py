@@ -12,7 +12,7 @@ from shd_lang.types import BY_NAME
 
 PROMPT, MORE = "shd> ", "...> "
 _TRAILING = re.compile(r"(\+|-|\*|/|,|\?|:|&&|\|\||<|>|<=|>=|==|!=|=|!|\()\s*$")
-_FUNC_HEAD = re.compile(r"^\s*(const\s+)?(" + "|".join(sorted(BY_NAME)) + r")\s+[A-Za-z_]\w*\s*(\(|=)")
+FUNC_HEAD = re.compile(r"^\s*(const\s+)?(" + "|".join(sorted(BY_NAME)) + r")\s+[A-Za-z_]\w*\s*(\(|=)")
 
 
 def _strip(text: str) -> str:
@@ -38,10 +38,10 @@ def incomplete(text: str) -> bool:
         return True
     if depth < 0 or not body.strip():
         return False
-    if _FUNC_HEAD.match(body) and "=" not in body.split("(")[0]:
+    if FUNC_HEAD.match(body) and "=" not in body.split("(")[0]:
         # a function: complete once its body's braces have opened and closed again
         return "{" not in body or not body.rstrip().endswith("}")
-    if _FUNC_HEAD.match(body):  # const float K = ...;
+    if FUNC_HEAD.match(body):  # const float K = ...;
         return not body.rstrip().endswith(";")
     return bool(_TRAILING.search(body))
 
@@ -56,7 +56,7 @@ class Reader:
         self.session = None
         if self.interactive and os.environ.get("TERM", "") not in ("", "dumb"):
             try:
-                from prompt_toolkit import PromptSession
+                from prompt_toolkit import PromptSession  # optional (the repl extra)
                 from prompt_toolkit.history import FileHistory, InMemoryHistory
             except ImportError:
                 pass

@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from shd_lang import syntax as S
+from shd_lang.builtins import BUILTINS
 from shd_lang.dag import Dag
-from shd_lang.diagnostics import (CompileError, Diagnostic, InputError, InternalError, SourceMap,
+from shd_lang.diagnostics import (CompileError, Diagnostic, InternalError, SourceMap,
                                   Span)
 from shd_lang.interp import evaluate
 from shd_lang.loader import load_program, read_source
@@ -24,11 +25,12 @@ from shd_lang.ops import OPS
 from shd_lang.rules import registry
 from shd_lang.rules.schedule import ChoiceError, RuleChoice, Schedule
 from shd_lang.typecheck import build_dag
-from shd_lang.types import BOOL, FLOAT, Type
+from shd_lang.types import BOOL, BY_NAME, Type
 
 ENTRY = "__repl"
+MC_SHOWN = "mc:32"  # the comparison table's Monte-Carlo row: a group of 32 samples
 _RETURNED = re.compile(rf"the value returned from '{ENTRY}' has type (\w+), expected float")
-_DECL = re.compile(r"^\s*([A-Za-z_]\w*)\s*(~|=(?!=))\s*(.*?)\s*$", re.S)
+DECLARATION = re.compile(r"^\s*([A-Za-z_]\w*)\s*(~|=(?!=))\s*(.*?)\s*$", re.S)
 _PLUS_MINUS = re.compile(r"±|\+-|\+/-")
 
 
@@ -200,7 +202,7 @@ class Session:
 
     # ---- declarations ------------------------------------------------------------------------
     def declare(self, text: str, file: str) -> Input:
-        m = _DECL.match(text)
+        m = DECLARATION.match(text)
         if m is None:
             raise InternalError(f"declare() was given a line that is not a declaration: {text!r}")
         name, op, rest = m.groups()
@@ -237,8 +239,7 @@ class Session:
     # ---- rules -----------------------------------------------------------------------------
     def custom(self) -> bool:
         """Do the chosen rules differ from every uniform row of the comparison table?"""
-        from .compare import RULES
-        return bool(self.per_op) or str(self.default) not in RULES + ("mc:32",)
+        return bool(self.per_op) or str(self.default) not in registry.UNIFORM_RULES + (MC_SHOWN,)
 
     def marked(self) -> str:
         return "current" if self.custom() else str(self.default)
@@ -252,7 +253,6 @@ class Session:
         return f"rule {self.default}" + (f"; per op: {ops}" if ops else "")
 
     def set_rule(self, words: list[str]) -> str:
-        registry._load()
         if not words:
             return self.describe_rules()
         if words == ["reset"]:
@@ -278,9 +278,6 @@ KEYWORDS = {"if", "else", "for", "return", "const", "import", "true", "false"}
 
 
 def _check_name(name: str, session: Session) -> None:
-    from shd_lang.builtins import BUILTINS
-    from shd_lang.types import BY_NAME
-
     if name in BY_NAME or name in KEYWORDS:
         raise ReplError(f"'{name}' is a {'type name' if name in BY_NAME else 'keyword'}; choose "
                         "another input name")
