@@ -19,29 +19,27 @@ from pathlib import Path
 
 import numpy as np
 
-from shd_backend_c.build import build, compiler_version
-from shd_backend_c.emit import emit
-from shd_backend_c.measure import Job, MeasurePool
+from shd_backend_c.api import Job, MeasurePool, build, source, toolchain
+from shd_lang.binding import Binding
 from shd_lang.compile import compile_file, compile_source
 from shd_lang.interp import evaluate
-from shd_lang.rules.lower import LowerConfig, lower
-from shd_lang.rules.schedule import Schedule
 from shd_lang.scene import Scene, compile_scene
+from shd_lang.variant import Choice, variant
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def programs():
+    """(name, variant): both programs under the pixel binding (x, y per point, sigma 0.5)."""
     rings = compile_file(ROOT / "examples" / "rings.shd")
-    yield "rings (plain)", rings, ["x", "y"]
-    sig = {"x": 0.5, "y": 0.5}
-    yield "rings (gaussian)", lower(rings, Schedule.uniform("gaussian"), sig, LowerConfig(want_variance=False)).dag, ["x", "y"]
-    checker = compile_scene(ROOT / "examples" / "checkerboard.shd", Scene("plane", "ripples"))
-    yield "checkerboard+ripples@plane (plain)", checker, ["x", "y"]
-    yield "checkerboard+ripples@plane (gaussian)", lower(
-        checker, Schedule.uniform("gaussian"), sig, LowerConfig(want_variance=False)).dag, ["x", "y"]
-    yield "checkerboard+ripples@plane (mc:8)", lower(
-        checker, Schedule.uniform("mc:8"), sig, LowerConfig(want_variance=False)).dag, ["x", "y"]
+    pixels = Binding.pixels()
+    yield "rings (plain)", variant(rings, pixels)
+    yield "rings (gaussian)", variant(rings, pixels, Choice.smooth("gaussian"))
+    checker, _ = compile_scene(ROOT / "examples" / "checkerboard.shd", Scene("plane", "ripples"))
+    yield "checkerboard+ripples@plane (plain)", variant(checker, pixels)
+    yield "checkerboard+ripples@plane (gaussian)", variant(checker, pixels,
+                                                           Choice.smooth("gaussian"))
+    yield "checkerboard+ripples@plane (mc:8)", variant(checker, pixels, Choice.smooth("mc:8"))
 
 
 def inputs_for(dag, n):
@@ -65,20 +63,21 @@ def main() -> None:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                             text=True).stdout.strip()
     print(f"# backend speed; commit {commit}; {platform.machine()}, {os.cpu_count()} cores; "
-          f"{compiler_version()}; {n} points")
+          f"{toolchain()['compiler']}; {n} points")
     print(f"{'program':42s} {'nodes':>6s} {'interp Mpt/s':>13s} {'C 1t Mpt/s':>11s} "
           f"{'C 2t Mpt/s':>11s} {'C/interp':>9s} {'2t/1t':>6s}")
     with MeasurePool(timeout=600) as pool:
-        for name, dag, varying in programs():
+        for name, v in programs():
+            dag = v.dag
             pts = inputs_for(dag, n)
             best = min(_time(lambda: evaluate(dag, pts)) for _ in range(3))
-            source, layout = emit(dag, varying)
-            lib = build(source)
-            var = np.stack([pts[k] for k, _ in layout.varying])
-            uni = np.array([pts[k][0] for k, _ in layout.uniform])
+            lib = build(source(v))
+            var, uni = v.pack({k: (x[0] if (k, 0) in v.layout.uniform else x)
+                               for k, x in pts.items()})
             rates = []
             for threads in (1, 2):
-                m = pool.measure(Job(str(lib), layout, var, uni, repeats=5, warmup=1, threads=threads))
+                m = pool.measure(Job(str(lib), v.layout, var, uni, repeats=5, warmup=1,
+                                     threads=threads))
                 rates.append(1.0 / m.seconds_per_point / 1e6)
             interp = n / best / 1e6
             print(f"{name:42s} {len(dag):6d} {interp:13.3f} {rates[0]:11.2f} {rates[1]:11.2f} "
@@ -87,9 +86,9 @@ def main() -> None:
     os.environ["SHD_NO_CACHE"] = "1"
     for target in (100, 1000, 10000):
         dag = compile_source(chain(target), "chain.shd")
-        source, _ = emit(dag)
-        t = _time(lambda: build(source))
-        print(f"{'chain':20s} {len(dag):7d} {len(source.splitlines()):8d} {t:7.2f} {t / len(dag) * 1e6:8.1f}",
+        text = source(variant(dag, Binding(("x", "y"))))
+        t = _time(lambda: build(text))
+        print(f"{'chain':20s} {len(dag):7d} {len(text.splitlines()):8d} {t:7.2f} {t / len(dag) * 1e6:8.1f}",
               flush=True)
 
 

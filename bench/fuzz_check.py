@@ -213,8 +213,7 @@ def _our_frames(tb) -> list[tuple[str, str]]:
 # being unrolled or the call being inlined -- since where the timer happened to strike
 # among the helpers is chance.
 _HELPER_FILES = {"lang/dag.py", "lang/values.py", "lang/passes/fold.py", "lang/frag.py",
-                 "lang/ops.py", "lang/types.py", "lang/builtins.py", "lang/diagnostics.py",
-                 "lang/passes/prune.py"}
+                 "lang/ops.py", "lang/types.py", "lang/builtins.py", "lang/diagnostics.py"}
 _HELPER_FUNCTIONS = {("lang/exprs.py", f) for f in (
     "eval", "combine", "binary", "unary", "call", "construct", "member", "index",
     "const_index", "int_binary", "err")} | {("lang/typecheck.py", f) for f in (
@@ -467,14 +466,14 @@ def _run(inp: Input, path: Path, limits: Limits, res: Result) -> None:
 def _deep(inp: Input, path: Path, res: Result, checked, modules) -> None:
     import numpy as np
 
-    from shd_backend_c.emit import emit
-    from shd_cli.commands import dag_lines, signature
+    from shd_backend_c.api import source
+    from shd_cli.dag_listing import dag_lines, signature
     from shd_lang import syntax as S
+    from shd_lang.binding import Binding
     from shd_lang.interp import evaluate
-    from shd_lang.rules.lower import LowerConfig, lower
-    from shd_lang.rules.schedule import Schedule
-    from shd_lang.scene import GEOMETRIES, PARALLAX, PIXEL_SIGMA, RANDOM_INPUTS, Scene, compile_scene
+    from shd_lang.scene import GEOMETRIES, PARALLAX, Scene, compile_scene
     from shd_lang.types import BOOL
+    from shd_lang.variant import Choice, variant
 
     names = {i.name for m in modules if m.file == str(path) for i in m.items
              if isinstance(i, S.Function)}
@@ -485,28 +484,28 @@ def _deep(inp: Input, path: Path, res: Result, checked, modules) -> None:
         means = {d.name: [0.0 if d.type == BOOL else 0.3 + 0.1 * i for i in range(d.type.lanes)]
                  for d in dag.inputs}
         sigmas = {d.name: [0.0 if d.type == BOOL else 0.25] * d.type.lanes for d in dag.inputs}
+        binding = Binding.of_inputs(dag, sigmas)
     elif "shade" in names:
         res.mode, res.stage = "scene", "scene"
         scene = Scene(GEOMETRIES[inp.id % 3], PARALLAX[(inp.id // 3) % 3])
-        dag = compile_scene(path, scene)
+        dag, binding = compile_scene(path, scene)
         means = {"x": [120.3], "y": [80.7], "t": [0.25], "path": [float(inp.id % 2)]}
-        sigmas = {name: [PIXEL_SIGMA] for name in RANDOM_INPUTS}
     else:
         return
     res.nodes = len(dag)
-    smoothed = []
+    variants = [variant(dag, binding)]
     left, _ = signal.getitimer(signal.ITIMER_PROF)
     if left > 0.0:  # the CPU limit grows with the DAG (linearly)
         signal.setitimer(signal.ITIMER_PROF, left + deep_seconds(res.nodes))
     if res.nodes <= MAX_LOWER_NODES:
         res.rule = RULES[inp.id % len(RULES)]
         res.stage = "lower"
-        config = LowerConfig(sample_points={k: np.asarray(v, float) for k, v in means.items()})
-        smoothed.append(lower(dag, Schedule.uniform(res.rule), sigmas, config).dag)
+        variants.append(variant(dag, binding, Choice.smooth(res.rule), variance=True,
+                                sample_points={k: np.asarray(v, float) for k, v in means.items()}))
     res.stage = "eval"
-    for d in (dag, *smoothed):
-        evaluate(d, means)
+    for v in variants:
+        evaluate(v.dag, means)
     res.stage = "emit"
-    for d in (dag, *smoothed):
-        emit(d)
+    for v in variants:
+        source(v)
     res.stage = "done"

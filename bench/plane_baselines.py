@@ -20,13 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from shd_backend_c.build import FLAGS, compiler_version
-from shd_backend_c.compile import compile_dag
-from shd_backend_c.measure import Job, MeasurePool
+from shd_backend_c.api import Job, MeasurePool, load, toolchain
 from shd_lang.fileio import atomic_write
 from shd_lang.scene import PARALLAX, Scene, compile_scene
-from shd_render.errors import rmse
-from shd_render.frame import STREAM_SS, Frame, render, stream_seed, supersampled_program
+from shd_lang.variant import Choice, variant
+from shd_render.image_error import rmse
+from shd_render.frame import Frame, frame_values, render, variant_seed
 from shd_render.images import write_image
 from shd_render.truth import ground_truth
 from shd_tuner.machine import cpu_model
@@ -36,11 +35,10 @@ SHADERS = ["bricks", "checkerboard", "circles", "color_circles", "fire", "quadra
 SS = (2, 4, 8, 16, 32)
 
 
-def frame_time(pool: MeasurePool, dag, frame: Frame, threads: int) -> float:
-    prog = compile_dag(dag, varying=["x", "y"])
-    x, y = frame.pixels()
-    uni = np.array([{"t": frame.time, "path": float(frame.path)}[n] for n, _ in prog.layout.uniform])
-    m = pool.measure(Job(str(prog.path), prog.layout, np.stack([x, y]), uni, repeats=7, warmup=1,
+def frame_time(pool: MeasurePool, v, frame: Frame, threads: int) -> float:
+    prog = load(v)
+    var, uni = v.pack(frame_values(frame))
+    m = pool.measure(Job(str(prog.path), v.layout, var, uni, repeats=7, warmup=1,
                          threads=threads))
     if not m.ok:
         raise RuntimeError(m.reason)
@@ -60,24 +58,26 @@ def main() -> None:
     rows = []
     with MeasurePool(timeout=600) as pool:
         for shader in SHADERS:
-            dag = compile_scene(ROOT / "examples" / f"{shader}.shd", Scene("plane", "none"))
-            truth = ground_truth(dag, frame, threads=os.cpu_count() or 1)
+            dag, binding = compile_scene(ROOT / "examples" / f"{shader}.shd", Scene("plane", "none"))
+            truth = ground_truth(dag, binding, frame, threads=os.cpu_count() or 1)
             gt = truth.image
+            plain = variant(dag, binding)
             row = {"shader": shader, "gt_seconds": truth.seconds, "gt_cached": truth.cached,
-                   "plain_ms_1t": frame_time(pool, dag, frame, 1) * 1e3,
-                   "plain_ms_2t": frame_time(pool, dag, frame, 2) * 1e3,
-                   "plain_rmse": rmse(render(dag, frame).image, gt).rmse, "ss": {}}
+                   "plain_ms_1t": frame_time(pool, plain, frame, 1) * 1e3,
+                   "plain_ms_2t": frame_time(pool, plain, frame, 2) * 1e3,
+                   "plain_rmse": rmse(render(plain, frame).image, gt).rmse, "ss": {}}
             for n in SS:
-                ss = supersampled_program(dag, n, stream_seed(STREAM_SS, frame))
+                choice = Choice.supersample(n)
+                ss = variant(dag, binding, choice, variant_seed(choice, frame))
                 row["ss"][n] = {"rmse": rmse(render(ss, frame).image, gt).rmse,
                                 "ms_1t": frame_time(pool, ss, frame, 1) * 1e3}
             rows.append(row)
             print(f"{shader:15s} plain {row['plain_ms_1t']:7.2f} ms (2 threads {row['plain_ms_2t']:6.2f})"
                   f"  rmse {row['plain_rmse']:.4f}  " + "  ".join(
                       f"ss{n} {row['ss'][n]['rmse']:.4f}" for n in SS)
-                  + f"  gt {gt_seconds:.1f} s{' (cached)' if cached else ''}", flush=True)
-    machine = {"cpu": cpu_model(), "cores": os.cpu_count(), "compiler": compiler_version(),
-               "flags": " ".join(FLAGS), "python": platform.python_version()}
+                  + f"  gt {truth.seconds:.1f} s{' (cached)' if truth.cached else ''}", flush=True)
+    machine = {"cpu": cpu_model(), "cores": os.cpu_count(), **toolchain(),
+               "python": platform.python_version()}
     meta = {"commit": commit, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
             "command": "python bench/plane_baselines.py", "machine": machine,
             "frame": "plane, parallax none, path 1, t = 0, 480x320; ground truth 2 x 1024 samples"}
@@ -107,9 +107,9 @@ def contact_sheet(path: Path, frame: Frame, samples: int) -> None:
     tiles = []
     for shader in SHADERS:
         for parallax in PARALLAX:
-            dag = compile_scene(ROOT / "examples" / f"{shader}.shd", Scene("plane", parallax))
-            plain = render(dag, frame).image
-            gt = ground_truth(dag, frame, samples, threads=os.cpu_count() or 1).image
+            dag, binding = compile_scene(ROOT / "examples" / f"{shader}.shd", Scene("plane", parallax))
+            plain = render(variant(dag, binding), frame).image
+            gt = ground_truth(dag, binding, frame, samples, threads=os.cpu_count() or 1).image
             pair = np.concatenate([plain, np.ones((frame.height, 4, 3)), gt], axis=1)
             tiles.append(pair[::2, ::2])
             print(f"contact sheet: {shader} {parallax}", flush=True)

@@ -14,6 +14,7 @@ import numpy as np
 
 from shd_lang.fileio import atomic_write
 from shd_lang.scene import GEOMETRIES, PARALLAX, Scene, compile_scene
+from shd_lang.variant import variant
 from shd_render.frame import Frame, render
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -35,10 +36,12 @@ def main() -> None:
     for shader in SHADERS:
         for geometry in GEOMETRIES:
             for parallax in PARALLAX:
-                dag = compile_scene(ROOT / "examples" / f"{shader}.shd", Scene(geometry, parallax))
+                dag, binding = compile_scene(ROOT / "examples" / f"{shader}.shd",
+                                             Scene(geometry, parallax))
+                plain = variant(dag, binding)
                 times, finite, cover = [], True, 0.0
                 for path in (1, 2):
-                    r = render(dag, Frame(480, 320, 0.4, path))
+                    r = render(plain, Frame(480, 320, 0.4, path))
                     times.append(r.seconds * 1e3)
                     finite &= bool(np.isfinite(r.image).all())
                     if path == 1:

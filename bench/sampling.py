@@ -29,13 +29,14 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from shd_backend_c.compile import compile_dag  # noqa: E402
+from shd_backend_c.api import load  # noqa: E402
 from shd_lang import patterns  # noqa: E402
 from shd_lang.fileio import atomic_write  # noqa: E402
 from shd_lang.scene import Scene, compile_scene  # noqa: E402
-from shd_render.errors import rmse  # noqa: E402
-from shd_render.frame import (STREAM_SS, Frame, lanes_to_image, render, stream_seed,  # noqa: E402
-                              supersampled_program)
+from shd_render.image_error import rmse  # noqa: E402
+from shd_lang.variant import Choice, variant  # noqa: E402
+from shd_render.frame import (STREAM_SS, Frame, frame_values,  # noqa: E402
+                              render, stream_seed)
 from shd_render.truth import ground_truth  # noqa: E402
 from shd_tuner.machine import cpu_model  # noqa: E402
 
@@ -51,17 +52,18 @@ FRAME = Frame(480, 320, 0.4, 1)
 def error_part(shaders, seeds: int, truth_samples: int, log) -> dict:
     out = {}
     for shader in shaders:
-        dag = compile_scene(ROOT / "examples" / f"{shader}.shd", Scene("plane", "none"))
-        t = ground_truth(dag, FRAME, truth_samples)
+        dag, binding = compile_scene(ROOT / "examples" / f"{shader}.shd", Scene("plane", "none"))
+        t = ground_truth(dag, binding, FRAME, truth_samples)
         log(f"{shader}: truth 2 x {truth_samples} samples, own RMSE {t.own_rmse:.2g}"
             + (" (cached)" if t.cached else f" ({t.seconds:.0f} s)"))
         rows = {"truth_rmse": t.own_rmse, "patterns": {}}
         for pattern in patterns.PATTERNS:
             per_n = {}
             for n in ERROR_NS:
-                errs = [rmse(render(supersampled_program(dag, n, stream_seed(STREAM_SS, FRAME, k),
-                                                         pattern), FRAME, threads=2).image,
-                             t.image).rmse for k in range(seeds)]
+                errs = [rmse(render(variant(dag, binding, Choice.supersample(n, pattern),
+                                            stream_seed(STREAM_SS, FRAME, k)),
+                                    FRAME, threads=2).image, t.image).rmse
+                        for k in range(seeds)]
                 per_n[n] = {"mean": statistics.fmean(errs), "min": min(errs), "max": max(errs)}
             rows["patterns"][pattern] = per_n
             log(f"  {pattern:>10}: " + " ".join(f"SS{n} {v['mean']:.4f}" for n, v in per_n.items()))
@@ -77,20 +79,17 @@ def _timed(prog, var, uni, out) -> float:
 
 def cost_part(shaders, rounds: int, log) -> dict:
     out = {}
-    x, y = FRAME.pixels()
     for shader in shaders:
-        dag = compile_scene(ROOT / "examples" / f"{shader}.shd", Scene("plane", "none"))
-        variants = {"plain": dag}
+        dag, binding = compile_scene(ROOT / "examples" / f"{shader}.shd", Scene("plane", "none"))
+        variants = {"plain": variant(dag, binding)}
         for pattern in (patterns.DEFAULT, "random"):
             for n in COST_NS:
-                variants[f"{pattern} SS{n}"] = supersampled_program(
-                    dag, n, stream_seed(STREAM_SS, FRAME), pattern)
+                variants[f"{pattern} SS{n}"] = variant(dag, binding, Choice.supersample(n, pattern),
+                                                       stream_seed(STREAM_SS, FRAME))
         progs = {}
         for name, v in variants.items():
-            p = compile_dag(v, varying=["x", "y"])
-            inputs = {"x": x, "y": y, "t": FRAME.time, "path": float(FRAME.path)}
-            var = np.stack([inputs[k] for k, _ in p.layout.varying])
-            uni = np.array([inputs[k] for k, _ in p.layout.uniform], dtype=np.float64)
+            p = load(v)
+            var, uni = v.pack(frame_values(FRAME))
             buf = np.empty((p.layout.outputs, var.shape[1]))
             p.run(var, uni, 0, 1, buf)  # warm-up: page faults
             progs[name] = (p, var, uni, buf)

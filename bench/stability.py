@@ -203,12 +203,12 @@ def git_commit() -> str:
 
 
 def machine() -> dict:
-    from shd_backend_c.build import compiler_version
+    from shd_backend_c.api import toolchain
     from shd_tuner.machine import cpu_model
 
     return {"platform": platform.platform(), "cpu": cpu_model(), "cores": os.cpu_count(),
             "python": platform.python_version(), "numpy": np.__version__,
-            "cc": compiler_version()}
+            "cc": toolchain()["compiler"]}
 
 
 def _fmt(x: float) -> str:

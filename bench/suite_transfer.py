@@ -37,19 +37,27 @@ import shlex
 import sys
 import time
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from suite_common import GEOMETRIES, ROOT, Combo, finished  # noqa: E402
 from suite_metrics import best_at_time, frontier_star  # noqa: E402
 
+from shd_backend_c.api import MeasurePool  # noqa: E402
+from shd_lang.binding import Binding  # noqa: E402
 from shd_lang.dag import Dag  # noqa: E402
 from shd_lang.diagnostics import ShdError  # noqa: E402
 from shd_lang.fileio import atomic_write  # noqa: E402
 from shd_lang.loader import STDLIB  # noqa: E402
+from shd_lang.scene import Scene, compile_scene  # noqa: E402
+from shd_lang.variant import Choice, variant  # noqa: E402
+from shd_render.truth import program_key  # noqa: E402
 from shd_tuner.genome import (FAMILIES, Gene, GeneSpace, Genome, genome_key,  # noqa: E402
                               parse_genome)
+from shd_tuner.machine import machine  # noqa: E402
+from shd_tuner.problem import Problem, TuningSet  # noqa: E402
+from shd_tuner.remeasure import FrameHarness, FrameSettings  # noqa: E402
 
 PROG = "bench/suite_transfer.py"
 TIMEOUT = 480.0  # seconds per measurement, shd tune's default --variant-timeout
@@ -152,23 +160,20 @@ class Tuned:
     dir: Path
     data: dict
     dag: Dag
+    binding: Binding
     space: GeneSpace
     identity: dict = field(default_factory=dict)  # tune.json's identity, when present
 
 
 def load_tuned(out: Path, combo: Combo, data: dict) -> Tuned:
-    from shd_lang.scene import Scene, compile_scene
-    from shd_render.frame import sigmas_of
-    from shd_render.truth import program_key
-
     d = out / combo.slug
-    dag = compile_scene(combo.source, Scene(combo.geometry, combo.parallax))
+    dag, binding = compile_scene(combo.source, Scene(combo.geometry, combo.parallax))
     state = d / "tune.json"
     identity = json.loads(state.read_text()).get("identity", {}) if state.is_file() else {}
     if identity.get("program") not in (None, program_key(dag)):
         raise TransferError(f"{d} was tuned on another version of {combo.name}'s program (the "
                             "shader, scene or stdlib changed since); its schedules do not apply")
-    return Tuned(combo, d, data, dag, GeneSpace.of(dag, set(sigmas_of(dag))), identity)
+    return Tuned(combo, d, data, dag, binding, GeneSpace.of(dag, binding), identity)
 
 
 def archive_genomes(d: Path) -> dict[tuple[str, int], str]:
@@ -221,8 +226,6 @@ def frame_settings(tuned: Tuned):
     """B's FrameSettings as its tune built them (cli/tune.py): frontier.json's frame and
     threads; the repeats from the frame when recorded there, else from the settings in the
     keys of B's measured.jsonl, else shd tune's default."""
-    from shd_tuner.remeasure import FrameSettings
-
     f, threads = tuned.data["frame"], tuned.data["threads"]
     base = [f["width"], f["height"], list(f["times"]), f["time_frame"], list(f["paths"]),
             f["truth_samples"]]
@@ -245,8 +248,6 @@ def _cached_repeats(path: Path, base: list, threads: int) -> int | None:
 
 def tuning_set(tuned: Tuned):
     """B's TuningSet: tune.json records all of it; else what shd tune builds from frontier.json."""
-    from shd_tuner.problem import TuningSet
-
     if "tuning" in tuned.identity:
         return TuningSet(**tuned.identity["tuning"])
     t, f = tuned.data["tuning_set"], tuned.data["frame"]
@@ -312,16 +313,13 @@ class Bench:
 
 
 def open_bench(tuned: Tuned, out: Path, pool) -> Bench:
-    from shd_tuner.problem import Problem
-    from shd_tuner.remeasure import FrameHarness
-
-    problem = Problem.build(tuned.dag, tuning_set(tuned))
+    problem = Problem.build(tuned.dag, tuned.binding, tuning_set(tuned))
     if not problem.truth_cached:
         warn(f"{tuned.combo.name}: the tuning-set ground truth was not in the cache; computed it "
              f"in {problem.truth_seconds:.1f} s")
     cache = out / "transfer" / f"measured-{tuned.combo.slug}.jsonl"
-    harness = FrameHarness(tuned.dag, frame_settings(tuned), pool, cache, TIMEOUT,
-                           lambda s: None)
+    harness = FrameHarness(tuned.dag, tuned.binding, frame_settings(tuned), pool, cache,
+                           TIMEOUT, lambda s: None)
     return Bench(problem, harness, tuned.data["plain"].get("frame_ms"))
 
 
@@ -331,8 +329,6 @@ def brief(row: dict | None) -> dict | None:
 
 
 def transfer_one(pair: Pair, pick: Pick, bench: Bench) -> dict:
-    from shd_lang.rules.lower import lower
-
     row = {"label": pick.label, "search": pick.search, "source_id": pick.row["id"],
            "source": {"frame_ms": pick.row.get("frame_ms"), "error": pick.row.get("error")}}
     text = pair.genomes.get((pick.search, pick.row["id"]))
@@ -344,9 +340,8 @@ def transfer_one(pair: Pair, pick: Pick, bench: Bench) -> dict:
     except ValueError as e:
         return {**row, "ok": False, "reason": str(e), "frame_ms": None, "error": None}
     p = bench.problem
-    prog = lower(pair.target.dag, pair.target.space.schedule(genome), p.sigmas,
-                 p.lower_config()).dag
-    m, _ = bench.harness.measure(prog, need_image=False)
+    v = variant(pair.target.dag, pair.target.binding, Choice.smooth(p.schedule(genome)))
+    m, _ = bench.harness.measure(v, need_image=False)
     row.update(m.to_json())
     row["ratio"] = m.frame_ms / bench.plain_ms if m.frame_ms and bench.plain_ms else None
     row["default_gene"] = str(fill)
@@ -366,8 +361,6 @@ def combo_json(t: Tuned) -> dict:
 
 
 def write_result(out: Path, pair: Pair, rows: list[dict], command: str, machine: dict) -> Path:
-    from dataclasses import asdict
-
     result = {"source": combo_json(pair.source), "target": combo_json(pair.target),
               "coverage": pair.gene_map.coverage(),
               "frame": asdict(frame_settings(pair.target)), "rows": rows,
@@ -398,9 +391,6 @@ def progress(i: int, total: int, pair: Pair, pick: Pick, row: dict) -> str:
 
 
 def run(out: Path, pairs: list[Pair], command: str) -> list[Path]:
-    from shd_backend_c.measure import MeasurePool
-    from shd_tuner.machine import machine
-
     (out / "transfer").mkdir(exist_ok=True)
     total = sum(len(p.picks) for p in pairs)
     mach, benches, written, i = machine(), {}, [], 0
