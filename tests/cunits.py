@@ -3,7 +3,7 @@
 Each gcc run has a fixed cost (about 0.1 s: the driver, the prelude, the linker) that is
 larger than compiling a small corpus program, so the tests build one translation unit with
 an entry point `shd_eval_<k>` per DAG (the text emit() writes, renamed) and load it once.
-`Library(dags).evaluate(k, inputs, n)` is `shd_backend_c.compile.evaluate_c` for the k-th.
+`Library(dags).evaluate(k, inputs, n)` is helpers.evaluate_c for the k-th.
 """
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import numpy as np
 from shd_backend_c.build import build
 from shd_backend_c.emit import ENTRY, emit
 from shd_lang.dag import Dag
-from shd_lang.interp import bind_inputs
+from shd_lang.binding import bind_values
 
 _DP = ctypes.POINTER(ctypes.c_double)
 _ONCE = ("SHD_EXPORT int shd_abi_version", "SHD_EXPORT int shd_n_")  # one copy is enough
@@ -57,7 +57,7 @@ class Library:
 
     def evaluate(self, k: int, inputs: dict, n: int | None = None) -> np.ndarray:
         """Like evaluate_c(self.dags[k], inputs, n)."""
-        bound, n = bind_inputs(self.dags[k], inputs, n)
+        bound, n = bind_values(self.dags[k], inputs, n)
         lanes = self.layouts[k].varying
         varying = np.stack([np.broadcast_to(bound[key], (n,)) for key in lanes]) \
             if lanes else np.zeros((0, n))

@@ -3,14 +3,35 @@ import contextlib
 import os
 import stat
 
+from shd_backend_c.api import Program, load
+from shd_lang.binding import Binding, bind_values
 from shd_lang.compile import compile_source
 from shd_lang.interp import evaluate
+from shd_lang.variant import variant
+from shd_render.points import run as run_points
 
 
 def run(src: str, **inputs):
     """Compile `src` and evaluate it at one point; returns the output lanes as a list."""
     dag = compile_source(src, "test.shd")
     return evaluate(dag, {k: v for k, v in inputs.items()})[:, 0].tolist()
+
+
+def every_input_varying(dag) -> Binding:
+    return Binding(tuple(d.name for d in dag.inputs))
+
+
+def evaluate_c(dag, inputs: dict, n: int | None = None, threads: int = 1):
+    """Like shd_lang.interp.evaluate, through the C backend (every input per point)."""
+    if n is None:
+        n = bind_values(dag, inputs)[1]
+    return run_points(variant(dag, every_input_varying(dag)), inputs, n, "c", threads)
+
+
+def compile_dag(dag, varying=None) -> Program:
+    """`dag` built and loaded with `varying` (default: every input) per point."""
+    binding = every_input_varying(dag) if varying is None else Binding(tuple(varying))
+    return load(variant(dag, binding))
 
 
 # ---- tiny tunes --------------------------------------------------------------------------

@@ -60,7 +60,7 @@ RULES = ("gaussian", "gaussian:rho=affine", "exact", "dorn", "box", "tent", "tru
 # Programs whose DAG has more than BIG_NODES nodes run only in the slow matrices (loops_more,
 # 10,046 nodes, took 6-8 s a test through C); test_slices.py keeps this list true.
 BIG_NODES = 5000
-BIG = ("loops_more",)
+BIG_PROGRAMS = ("loops_more",)
 # Per rule, corpus programs in whose DAGs every op that has that rule occurs (for exact and
 # mc: every op of the corpus), small ones first, plus a select-heavy program (example_rings,
 # builtins_select) for the C emitter's lazy branches. test_slices.py checks the coverage.
@@ -101,12 +101,12 @@ C_TOO_LARGE = {("loops_more", "dorn"): "gcc takes over 600 s (the build limit) o
 def corpus_params(paths, every_program: bool, backend: str = "interp") -> list:
     """(path, rule) params for every corpus program under every rule; the default run takes
     the covers, and with `every_program` also each program once (rule_for_program), all
-    but the BIG programs. For the C backend, the C_TOO_LARGE pairs are skipped, saying why."""
+    but the BIG_PROGRAMS programs. For the C backend, the C_TOO_LARGE pairs are skipped, saying why."""
     stems = [p.stem for p in paths]
     out = []
     for path in paths:
         for rule in RULES:
-            fast = path.stem not in BIG and (
+            fast = path.stem not in BIG_PROGRAMS and (
                 path.stem in COVER[rule]
                 or (every_program and rule_for_program(stems, path.stem) == rule))
             marks = [] if fast else [pytest.mark.slow]
@@ -117,6 +117,6 @@ def corpus_params(paths, every_program: bool, backend: str = "interp") -> list:
 
 
 def plain_params(paths) -> list:
-    """Every corpus program, the BIG ones marked slow."""
-    return [pytest.param(p, id=p.stem, marks=[pytest.mark.slow] if p.stem in BIG else [])
+    """Every corpus program, the BIG_PROGRAMS ones marked slow."""
+    return [pytest.param(p, id=p.stem, marks=[pytest.mark.slow] if p.stem in BIG_PROGRAMS else [])
             for p in paths]

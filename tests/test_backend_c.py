@@ -13,11 +13,11 @@ from hypothesis import given, settings
 from corpus import PROGRAMS, eval_cases
 from faults import emit_faulty
 from cunits import Library
-from slices import BIG, COVER, corpus_params, plain_params
+from slices import BIG_PROGRAMS, COVER, corpus_params, plain_params
 from gen import INPUTS, expressions
+from helpers import compile_dag, evaluate_c
 from shd_backend_c import build as buildmod
 from shd_backend_c.build import BuildError, build, cache_key
-from shd_backend_c.compile import compile_dag, evaluate_c
 from shd_backend_c.emit import emit
 from shd_backend_c.measure import Job, MeasurePool
 from shd_lang.compile import compile_file, compile_source
@@ -96,7 +96,7 @@ def test_prelude_compiles_on_its_own(tmp_path):
 @pytest.mark.parametrize("path", plain_params(PROGRAMS))
 def test_corpus_plain_c_matches_interpreter(path):
     dag, inputs, n = corpus_case(path.stem, None)
-    small = tuple(p.stem for p in PROGRAMS if p.stem not in BIG)
+    small = tuple(p.stem for p in PROGRAMS if p.stem not in BIG_PROGRAMS)
     assert_agree(corpus_c(path.stem, None, small), evaluate(dag, inputs, n), path.name)
 
 

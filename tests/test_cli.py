@@ -107,7 +107,9 @@ def test_eval_smoothed_with_truth(capsys, prog):
     assert code == 0 and set(r) == {"type", "mean", "variance", "truth", "error"}
     import math
     assert r["mean"][0] == pytest.approx(math.sin(0.5) * math.exp(-0.045), rel=1e-12)
-    assert abs(r["error"][0]) < 5 * r["truth"]["stderr"][0]
+    exact = math.sin(0.5) * math.exp(-0.045)  # E sin(X), X ~ N(0.5, 0.3^2)
+    assert r["truth"]["mean"][0] == pytest.approx(exact, abs=1e-4)
+    assert 0 < r["truth"]["own_error"][0] < 1e-3 and abs(r["error"][0]) < 1e-4
     code, out, _ = shd(capsys, "eval", f, "-i", "x=0.5:0.3", "--rule", "exact")
     lines = out.splitlines()
     assert lines[0].startswith("mean") and lines[1].startswith("variance")

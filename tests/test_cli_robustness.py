@@ -204,16 +204,21 @@ def test_a_non_finite_input_value_is_warned_about(work, capsys):
 
 
 def test_an_interpreted_render_is_chunked_and_equals_one_evaluation(monkeypatch):
+    from shd_lang.binding import Binding
     from shd_lang.compile import compile_source
     from shd_lang.interp import evaluate
+    from shd_lang.variant import Choice, variant
     from shd_render import frame as F
+    from shd_render import points as P
 
     dag = compile_source(PIXEL, "p.shd")
     fr = F.Frame(40, 30, 0.0, 1)
-    for prog in (dag, F.supersampled_program(dag, 16, 3)):
-        whole = evaluate(prog, F._inputs(prog, fr))
-        monkeypatch.setattr(F, "INTERP_CHUNK", 160)  # 10 points of 16 samples a block
-        chunked = F.interp_chunked(prog, F._inputs(prog, fr), 40 * 30)
+    for v in (variant(dag, Binding.pixels()),
+              variant(dag, Binding.pixels(), Choice.supersample(16), 3)):
+        values = P.values_for(v, F.frame_values(fr))
+        whole = evaluate(v.dag, values)
+        monkeypatch.setattr(P, "INTERP_CHUNK", 160)  # 10 points of 16 samples a block
+        chunked = P.interp_chunked(v, values, 40 * 30)
         monkeypatch.undo()
         assert np.array_equal(whole, chunked, equal_nan=True)
 
@@ -222,13 +227,16 @@ def test_an_interpreted_render_is_chunked_and_equals_one_evaluation(monkeypatch)
 def test_a_long_c_render_runs_in_blocks_with_the_same_result(monkeypatch):
     """A ground truth is one long C run: in blocks (each with its first point's index, which
     the draws depend on) Ctrl-C and kill are handled between blocks; the image is the same."""
+    from shd_lang.binding import Binding
     from shd_lang.compile import compile_source
+    from shd_lang.variant import Choice, variant
     from shd_render import frame as F
+    from shd_render import points as P
 
     dag = compile_source(PIXEL, "p.shd")
     fr = F.Frame(64, 40, 0.3, 1)
-    prog = F.supersampled_program(dag, 64, 5)
-    whole = F.render(prog, fr, "c", 1, warmup=True).image  # one call
-    monkeypatch.setattr(F, "C_BLOCK", 64 * 100)  # blocks of 1024 points
-    assert np.array_equal(whole, F.render(prog, fr, "c", 1, warmup=False).image,
-                          equal_nan=True)
+    v = variant(dag, Binding.pixels(), Choice.supersample(64), 5)
+    whole = F.render(v, fr, "c", 1).image  # one call
+    monkeypatch.setattr(P, "C_BLOCK", 64 * 100)  # blocks of 1024 points
+    blocks = P.run(v, F.frame_values(fr), 64 * 40, "c", 1)
+    assert np.array_equal(whole, F.lanes_to_image(blocks, 64, 40), equal_nan=True)

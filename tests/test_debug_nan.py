@@ -10,10 +10,11 @@ from shd_cli import main
 from shd_lang.compile import compile_source
 from shd_lang.nan_report import lines
 from shd_lang.nan_trace import CHUNK, trace
-from shd_render.frame import Frame, render, smoothed_program, supersampled_program
+from shd_lang.binding import Binding
+from shd_lang.variant import Choice, variant
+from shd_render.frame import Frame, render
 from shd_render.images import read_image
 from shd_render.nan_debug import trace_frame
-from shd_lang.rules.schedule import Schedule
 
 THREE = """float main(float x, float y) {
   float a = sqrt(x);
@@ -94,9 +95,9 @@ PIXEL = """float main(float x, float y) {
 def test_inside_a_monte_carlo_group_at_the_same_draws_as_the_render():
     dag = compile_source(PIXEL, "p.shd")
     frame = Frame(24, 4, 0.0, 1)
-    program = supersampled_program(dag, 8, 11)
-    image = render(program, frame, "interp").image
-    ft = trace_frame(program, frame, image)
+    v = variant(dag, Binding.pixels(), Choice.supersample(8), 11)
+    image = render(v, frame, "interp").image
+    ft = trace_frame(v.dag, frame, image)
     assert ft.bad_count == int((~np.isfinite(image).all(axis=2)).sum()) > 0
     assert ft.backend_only == 0 and ft.trace.unexplained == 0
     (o,) = ft.trace.origins
@@ -110,8 +111,8 @@ def test_inside_a_monte_carlo_group_at_the_same_draws_as_the_render():
 def test_a_smoothed_node_names_the_source_operation():
     dag = compile_source(PIXEL, "p.shd")
     frame = Frame(24, 4, 0.0, 1)
-    program = smoothed_program(dag, Schedule.uniform("gaussian"))
-    ft = trace_frame(program, frame, render(program, frame, "interp").image)
+    v = variant(dag, Binding.pixels(), Choice.smooth("gaussian"))
+    ft = trace_frame(v.dag, frame, render(v, frame, "interp").image)
     first = ft.trace.origins[0]
     assert _at(first) == (3, 10)
     text = lines(ft.trace, ft.total, "pixels", ft.where, source=dag)
@@ -122,7 +123,7 @@ def test_a_smoothed_node_names_the_source_operation():
 def test_bad_pixels_the_interpreter_finds_finite_are_reported_as_a_backend_bug():
     dag = compile_source("float main(float x, float y) { return x + y; }", "f.shd")
     frame = Frame(8, 2, 0.0, 1)
-    image = render(dag, frame, "interp").image.copy()
+    image = render(variant(dag, Binding.pixels()), frame, "interp").image.copy()
     image[1, 3] = np.nan  # as if the C backend had made it
     ft = trace_frame(dag, frame, image)
     assert ft.bad_count == 1 and ft.backend_only == 1

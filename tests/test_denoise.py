@@ -56,14 +56,18 @@ def test_settings_grid_labels_and_cache_keys():
 
 
 def _rings_frames(size=(120, 80)):
+    from shd_lang.binding import Binding
     from shd_lang.compile import compile_file
-    from shd_render.frame import Frame, STREAM_SS, render, stream_seed, supersampled_program
+    from shd_lang.variant import Choice, variant
+    from shd_render.frame import Frame, STREAM_SS, render, stream_seed
     from shd_render.truth import ground_truth
 
     dag = compile_file(ROOT / "examples" / "rings.shd")
     frame = Frame(*size, 0.0, 1)
-    ss = render(supersampled_program(dag, 4, stream_seed(STREAM_SS, frame)), frame, "interp")
-    truth = ground_truth(dag, frame, 256, "interp").image
+    pixels = Binding.pixels()
+    ss = render(variant(dag, pixels, Choice.supersample(4), stream_seed(STREAM_SS, frame)),
+                frame, "interp")
+    truth = ground_truth(dag, pixels, frame, 256, "interp").image
     return np.clip(ss.image, 0, 1), np.clip(truth, 0, 1)
 
 

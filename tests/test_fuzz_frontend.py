@@ -170,12 +170,12 @@ def test_a_hang_is_caught(mirror, monkeypatch):
 
 
 def test_a_failure_after_check_is_caught(mirror, monkeypatch):
-    import shd_lang.rules.lower as lower_module
+    import shd_lang.variant as variant_module
 
     def broken(*args, **kwargs):
         raise ZeroDivisionError("simulated")
 
-    monkeypatch.setattr(lower_module, "lower", broken)
+    monkeypatch.setattr(variant_module, "lower", broken)  # the lowering every variant does
     res = run(program(IF_PROGRAM), mirror)
     assert (res.outcome, res.failure, res.stage) == ("failure", "exception", "lower"), res
 

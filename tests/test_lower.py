@@ -214,12 +214,11 @@ def test_mc_groups_never_depend_on_each_other_in_a_cycle(seed):
 
     from shd_lang.rules.mc import mc_groups
     from shd_lang.scene import Scene, compile_scene
-    from shd_render.frame import sigmas_of
     from shd_tuner.genome import Gene, GeneSpace
 
     root = __import__("pathlib").Path(__file__).resolve().parent.parent
-    dag = compile_scene(root / "examples" / "checkerboard.shd", Scene("plane", "ripples"))
-    space = GeneSpace.of(dag, {"x", "y"})
+    dag, binding = compile_scene(root / "examples" / "checkerboard.shd", Scene("plane", "ripples"))
+    space = GeneSpace.of(dag, binding)
     rng = random.Random(seed)
     for _ in range(60):
         share = rng.random()
@@ -228,4 +227,4 @@ def test_mc_groups_never_depend_on_each_other_in_a_cycle(seed):
         assert set(groups) == set(mc_n) and _units_acyclic(dag, groups)
     genome = tuple(space.canonical(i, Gene(rng.choice(("exact", "mc", "gaussian")), "zero", 2))
                    for i in range(len(space)))
-    lower(dag, space.schedule(genome), sigmas_of(dag), LowerConfig(want_variance=False))
+    lower(dag, space.schedule(genome), binding.sigma_map(), LowerConfig(want_variance=False))

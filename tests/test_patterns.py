@@ -92,7 +92,7 @@ def test_tables_are_read_only_copies_of_exact_size():
 def test_the_emitted_table_holds_the_patterns_numbers_and_c_agrees_with_the_interpreter():
     """The C source carries the table as exact hex literals; C and the interpreter draw the
     same samples for every pattern, for 1, 2 and 3 random inputs of a group."""
-    from shd_backend_c.compile import evaluate_c
+    from helpers import evaluate_c
     from shd_backend_c.emit import emit
     from shd_lang.compile import compile_source
     from shd_lang.interp import evaluate

@@ -9,12 +9,12 @@ import pytest
 from shd_cli import main
 from slices import scene_params
 from shd_lang.scene import GEOMETRIES, PARALLAX, Scene, compile_scene
-from shd_render.errors import rmse
-from shd_render.frame import (STREAM_SS, Frame, render, smoothed_program, stream_seed,
-                              supersampled_program)
+from shd_render.image_error import rmse
+from shd_render.frame import STREAM_SS, Frame, render, stream_seed
 from shd_render.images import read_image
 from shd_render.truth import ground_truth
-from shd_lang.rules.schedule import Schedule
+from shd_lang.variant import Choice, variant
+from helpers import evaluate_c
 
 ROOT = Path(__file__).resolve().parent.parent
 SHADERS = ["bricks", "checkerboard", "circles", "color_circles", "fire", "quadratic_sine",
@@ -24,7 +24,16 @@ SMALL = Frame(48, 32, 0.0, 1)
 
 
 def program(shader, geometry="plane", parallax="none"):
+    """The scene program and its binding."""
     return compile_scene(ROOT / "examples" / f"{shader}.shd", Scene(geometry, parallax))
+
+
+def plain(shader, geometry="plane", parallax="none"):
+    return variant(*program(shader, geometry, parallax))
+
+
+def supersampled(bound, n, seed):
+    return variant(*bound, Choice.supersample(n), seed)
 
 
 # A 48x32 frame of the full 480x320 view: every 10th pixel centre, so the small image shows
@@ -36,9 +45,7 @@ def full_view_points(step=10):
 
 @pytest.mark.parametrize("shader,geometry,parallax", scene_params("shader,geometry,parallax", 2))
 def test_every_combination_renders_finite_through_c(shader, geometry, parallax):
-    from shd_backend_c.compile import evaluate_c
-
-    dag = program(shader, geometry, parallax)
+    dag, _ = program(shader, geometry, parallax)
     x, y = full_view_points()
     for path in (1, 2):
         out = evaluate_c(dag, {"x": x, "y": y, "t": 0.4, "path": float(path)})
@@ -52,9 +59,9 @@ def test_every_combination_renders_finite_through_c(shader, geometry, parallax):
 
 @pytest.mark.parametrize("shader", SHADERS)
 def test_interpreter_and_c_renders_agree(shader):
-    dag = program(shader, "sphere", "bumps")
-    a = render(dag, SMALL, "interp").image
-    b = render(dag, SMALL, "c").image
+    v = plain(shader, "sphere", "bumps")
+    a = render(v, SMALL, "interp").image
+    b = render(v, SMALL, "c").image
     np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)
 
 
@@ -66,8 +73,8 @@ SMOOTHED_IN_C = [("checkerboard", "ripples", "gaussian"), ("bricks", "none", "ga
 
 @pytest.mark.parametrize("shader, parallax, rule", SMOOTHED_IN_C)
 def test_smoothed_interpreter_and_c_agree(shader, parallax, rule):
-    dag = smoothed_program(program(shader, "plane", parallax), Schedule.uniform(rule))
-    np.testing.assert_allclose(render(dag, SMALL, "interp").image, render(dag, SMALL, "c").image,
+    v = variant(*program(shader, "plane", parallax), Choice.smooth(rule))
+    np.testing.assert_allclose(render(v, SMALL, "interp").image, render(v, SMALL, "c").image,
                                rtol=1e-9, atol=1e-9)
 
 
@@ -75,36 +82,46 @@ def test_ground_truth_converges_knows_its_own_error_and_is_cached(monkeypatch, t
     """More samples, less error; each truth's own RMSE (from its two halves) is its actual
     error against a 16x larger truth, within a factor of 1.6; a second call is the cache's."""
     monkeypatch.setenv("SHD_CACHE_DIR", str(tmp_path))
-    dag = program("checkerboard", "plane", "none")
+    dag, binding = program("checkerboard", "plane", "none")
     frame = Frame(48, 32, 0.0, 1)
-    gt = {n: ground_truth(dag, frame, n, threads=2) for n in (16, 64, 256, 4096)}
+    gt = {n: ground_truth(dag, binding, frame, n, threads=2) for n in (16, 64, 256, 4096)}
     errs = [rmse(gt[n].image, gt[4096].image).rmse for n in (16, 64, 256)]
     assert errs[0] > errs[1] > errs[2] > 0
     for n, err in zip((16, 64, 256), errs):
         assert not gt[n].cached and err / 1.6 < gt[n].own_rmse < err * 1.6, (n, err, gt[n])
-    again = ground_truth(dag, frame, 64)
+    again = ground_truth(dag, binding, frame, 64)
     assert again.cached and np.array_equal(again.image, gt[64].image)
     assert again.own_rmse == gt[64].own_rmse
 
 
+def test_no_cache_means_no_cache_for_ground_truths_too(monkeypatch, tmp_path):
+    monkeypatch.setenv("SHD_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("SHD_NO_CACHE", "1")
+    first = ground_truth(*program("circles"), Frame(16, 8, 0.0, 1), 8, "interp")
+    again = ground_truth(*program("circles"), Frame(16, 8, 0.0, 1), 8, "interp")
+    assert not first.cached and not again.cached
+    assert np.array_equal(first.image, again.image)  # the same seeded estimates, recomputed
+    assert not (tmp_path / "truth").exists()
+
+
 def test_supersampling_uses_independent_seeded_samples():
-    dag = program("circles", "plane", "none")
+    bound = program("circles", "plane", "none")
     seed = stream_seed(STREAM_SS, SMALL)
-    a = render(supersampled_program(dag, 8, seed), SMALL).image
-    assert np.array_equal(a, render(supersampled_program(dag, 8, seed), SMALL).image)
-    b = render(supersampled_program(dag, 8, seed + 1), SMALL).image
+    a = render(supersampled(bound, 8, seed), SMALL).image
+    assert np.array_equal(a, render(supersampled(bound, 8, seed), SMALL).image)
+    b = render(supersampled(bound, 8, seed + 1), SMALL).image
     assert not np.array_equal(a, b)
-    one = render(supersampled_program(dag, 1, seed), SMALL).image
-    plain = render(dag, SMALL).image
-    assert not np.array_equal(one, plain)  # even one sample is jittered, not the centre
+    one = render(supersampled(bound, 1, seed), SMALL).image
+    centre = render(variant(*bound), SMALL).image
+    assert not np.array_equal(one, centre)  # even one sample is jittered, not the centre
 
 
 def test_supersampling_error_falls_with_samples(tmp_path, monkeypatch):
     monkeypatch.setenv("SHD_CACHE_DIR", str(tmp_path))
-    dag = program("checkerboard", "plane", "none")
+    bound = program("checkerboard", "plane", "none")
     frame = Frame(64, 48, 0.0, 1)
-    gt = ground_truth(dag, frame, 2000, threads=2).image
-    errs = [rmse(render(supersampled_program(dag, n, stream_seed(STREAM_SS, frame)), frame).image,
+    gt = ground_truth(*bound, frame, 2000, threads=2).image
+    errs = [rmse(render(supersampled(bound, n, stream_seed(STREAM_SS, frame)), frame).image,
                  gt).rmse for n in (2, 8, 32)]
     assert errs[0] > errs[1] > errs[2]
 
@@ -157,15 +174,10 @@ def test_cli_render_errors(capsys, tmp_path):
 def test_smoothed_combinations_have_no_nan(shader, rule):
     """g under all-gaussian and all-dorn has no NaN (dorn may overflow to
     inf on curved geometry: its sigma rule for A/B is sigma_a/sigma_b)."""
-    from shd_backend_c.compile import evaluate_c
-    from shd_lang.rules.lower import LowerConfig, lower
-
     x, y = full_view_points()
     for geometry in GEOMETRIES:
         for parallax in PARALLAX:
-            dag = program(shader, geometry, parallax)
-            sm = lower(dag, Schedule.uniform(rule), {"x": 0.5, "y": 0.5},
-                       LowerConfig(want_variance=False)).dag
+            sm = variant(*program(shader, geometry, parallax), Choice.smooth(rule)).dag
             for path in (1, 2):
                 out = evaluate_c(sm, {"x": x, "y": y, "t": 0.4, "path": float(path)})
                 assert not np.isnan(out).any(), f"{shader}_{parallax}@{geometry} path {path}"

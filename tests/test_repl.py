@@ -61,11 +61,11 @@ def test_the_quadrature_truth_matches_a_closed_form():
     assert float(t[2]) == pytest.approx((4 * 0.25 * 0.04 + 2 * 0.0016) ** 0.5, rel=1e-5)
 
 
-def test_vector_inputs_and_several_random_lanes_use_monte_carlo():
+def test_vector_inputs_and_several_random_lanes_use_the_pattern_truth():
     out, err, rc = repl("p ~ vec2(0.1, 0.2) ± vec2(0.05, 0.1)\n:truth 20000\nlength(p)\np * 2.0\n")
     assert rc == 0, err
     assert "vec2 p ~ vec2(0.1, 0.2) ± vec2(0.05, 0.1)" in out
-    assert "Monte Carlo, 20000 samples" in out
+    assert "truth: 2 x 20000 pattern samples\n" in out
     assert "(0.2, 0.4)" in out  # the vec2 result, per lane
     assert "vec2, smoothed over" in out
 
@@ -242,7 +242,7 @@ def test_pixel_of_a_scene_and_of_a_pixel_shader():
     assert rc == 0, err
     assert "examples/checkerboard.shd at pixel (240, 160), scene=plane parallax=none" in out
     assert "examples/rings.shd at pixel (300.5, 200.5), pixel shader" in out
-    assert out.count("Monte Carlo, 4000 samples") == 2
+    assert out.count("truth: 2 x 4000 pattern samples\n") == 2
 
 
 @pytest.mark.parametrize("args, message", [

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from shd_backend_c import api as backend
 from shd_backend_c.build import build
 from shd_backend_c.measure import Job, MeasurePool
 from shd_cli import main
@@ -16,7 +17,7 @@ from shd_lang.compile import compile_source
 from shd_lang.diagnostics import InputError
 from shd_tuner.dirlock import LOCK_NAME, locked
 
-from faults import emit_faulty
+from faults import emit_faulty, faulty
 from helpers import tiny
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -67,18 +68,17 @@ def test_the_evaluator_survives_every_kind_of_bad_variant():
     from shd_lang.scene import Scene, compile_scene
     from shd_tuner.evaluate import CEvaluator
     from shd_tuner.executors import make_executor
-    from shd_tuner.problem import Problem, TuningSet, TUNE_VARYING
-    from shd_lang.rules.lower import lower
+    from shd_tuner.problem import Problem, TuningSet
 
-    dag = compile_scene(CHECKER, Scene("plane", "none"))
-    problem = Problem.build(dag, TuningSet(40, 24, 200, 48))
+    dag, binding = compile_scene(CHECKER, Scene("plane", "none"))
+    problem = Problem.build(dag, binding, TuningSet(40, 24, 200, 48))
     kinds = [None, "segv", "hang", "oom", "garbage", None]
 
     class Faulty(CEvaluator):
         def program(self, genome):
-            p = self.problem
-            sm = lower(p.dag, p.space.schedule(genome[1:]), p.sigmas, p.lower_config())
-            return emit_faulty(sm.dag, list(TUNE_VARYING), kinds[genome[0]])
+            v = self.problem.variant(genome[1:])
+            return (faulty(backend.source(v), kinds[genome[0]]), v.layout,
+                    v.pack(self.problem.values()))
 
     from shd_tuner.genome import Gene
 
@@ -170,7 +170,7 @@ def test_a_measuring_process_ends_with_its_parent_even_mid_hang(tmp_path):
     script.write_text(
         "import sys, numpy as np\n"
         "from shd_backend_c.measure import Job, MeasurePool\n"
-        "from shd_backend_c.emit import Layout\n"
+        "from shd_lang.binding import Layout\n"
         "pool = MeasurePool(timeout=600)\n"
         "pool._start()\n"
         "print(pool._proc.pid, flush=True)\n"

@@ -798,7 +798,7 @@ def test_red_bricks_with_grey_mortar():
 @lru_cache(maxsize=None)
 def scene_program(shader, geom, par):
     path = shader if shader.endswith(".shd") else EXAMPLES / f"{shader}.shd"
-    return compile_scene(path, Scene(geom, par))
+    return compile_scene(path, Scene(geom, par)).dag
 
 
 def scene_eval(shader, geom, par, x, y, t, path):

@@ -35,12 +35,12 @@ def smoothed(stem: str, rule: str):
 
 
 def small_stems():
-    return [s for s in BY_STEM if s not in slices.BIG]
+    return [s for s in BY_STEM if s not in slices.BIG_PROGRAMS]
 
 
 def test_big_programs_are_the_ones_past_the_size():
     big = {s for s in BY_STEM if len(dag_of(s).nodes) > slices.BIG_NODES}
-    assert big == set(slices.BIG)
+    assert big == set(slices.BIG_PROGRAMS)
 
 
 @pytest.mark.parametrize("rule", slices.RULES)
@@ -50,7 +50,7 @@ def test_each_rule_meets_every_op_that_has_it(rule):
               if family in ("exact", "mc") or family in registry.rules_for(op)}
     covered = {op for s in slices.COVER[rule] for op in ops_of(dag_of(s))}
     assert wanted and not wanted - covered, f"{rule}: no covering program has {wanted - covered}"
-    assert all(s in BY_STEM and s not in slices.BIG for s in slices.COVER[rule])
+    assert all(s in BY_STEM and s not in slices.BIG_PROGRAMS for s in slices.COVER[rule])
 
 
 def test_every_rule_of_the_registry_is_in_the_matrices():
@@ -77,7 +77,7 @@ def test_every_program_is_smoothed_in_the_default_run():
 
 def test_every_op_goes_through_c_in_the_default_run():
     """The default run's C tests see every op of the table: the corpus plain (every program
-    but the BIG ones), the corpus smoothed (the covers: rules add erfc, expm1, ...), and the
+    but the BIG_PROGRAMS ones), the corpus smoothed (the covers: rules add erfc, expm1, ...), and the
     scenes, where bricks brings Gabor noise (smoothed in test_render.SMOOTHED_IN_C)."""
     from test_render import SMOOTHED_IN_C
 
@@ -93,9 +93,9 @@ def test_every_op_goes_through_c_in_the_default_run():
     assert bricks
     for _, geometry, parallax in (p.values for p in bricks):
         seen |= ops_of(compile_scene(slices.ROOT / "examples" / "bricks.shd",
-                                     Scene(geometry, parallax)))
+                                     Scene(geometry, parallax)).dag)
     for shader, parallax, rule in SMOOTHED_IN_C:
-        dag = compile_scene(slices.ROOT / "examples" / f"{shader}.shd", Scene("plane", parallax))
+        dag, _ = compile_scene(slices.ROOT / "examples" / f"{shader}.shd", Scene("plane", parallax))
         seen |= ops_of(lower(dag, Schedule.uniform(rule), {"x": 0.5, "y": 0.5}).dag)
     assert not set(OPS) - STRUCTURAL - seen, set(OPS) - STRUCTURAL - seen
 

@@ -10,7 +10,6 @@ import pytest
 from helpers import CHECKER, copy_tune, tiny
 from shd_cli import main as shd_main
 from shd_lang.scene import Scene, compile_scene
-from shd_render.frame import sigmas_of
 from shd_tuner.genome import FAMILIES, Gene, GeneSpace
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -22,8 +21,8 @@ pytestmark = pytest.mark.xdist_group("suite_transfer")  # one worker: the two tu
 
 
 def program(geometry: str):
-    dag = compile_scene(CHECKER, Scene(geometry))
-    return dag, GeneSpace.of(dag, set(sigmas_of(dag)))
+    dag, binding = compile_scene(CHECKER, Scene(geometry))
+    return dag, GeneSpace.of(dag, binding)
 
 
 def test_mapping_carries_the_shaders_genes_and_fills_the_rest():

@@ -7,6 +7,7 @@ import pytest
 
 from shd_lang.compile import compile_source
 from shd_lang.rules.lower import LowerConfig, lower
+from shd_lang.binding import Binding
 from shd_tuner.archive import Archive, Fitness
 from shd_tuner.genome import FAMILIES, Gene, GeneSpace, genome_key, parse_genome
 from shd_tuner.pareto import frontier, ranks
@@ -29,7 +30,7 @@ def dag():
 
 @pytest.fixture(scope="module")
 def space(dag):
-    return GeneSpace.of(dag, {"x", "y"})
+    return GeneSpace.of(dag, Binding.pixels())
 
 
 class FakeEvaluator:

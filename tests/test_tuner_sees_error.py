@@ -26,9 +26,8 @@ from shd_lang.compile import compile_source
 from shd_lang.frag import where
 from shd_lang.interp import evaluate
 from shd_lang.rules import registry
-from shd_lang.rules.lower import lower
+from shd_lang.binding import Binding
 from shd_lang.rules.stat import Stat
-from shd_render.frame import sigmas_of
 from shd_tuner import evaluate as tuner_evaluate
 from shd_tuner.evaluate import CEvaluator
 from shd_tuner.genome import Gene, GeneSpace
@@ -51,12 +50,12 @@ def truth_of(x: np.ndarray, sigma: float) -> np.ndarray:
 @pytest.fixture(scope="module")
 def problem() -> Problem:
     dag = compile_source(SRC)
-    sig = sigmas_of(dag)
-    space = GeneSpace.of(dag, set(sig))
+    binding = Binding.pixels()
+    space = GeneSpace.of(dag, binding)
     x = np.linspace(0.0, 100.0, N, endpoint=False) + 0.37
     points = np.stack([x, np.full(N, 5.0), np.full(N, 0.5)])
-    truth = np.clip(truth_of(x, sig["x"]), 0.0, 1.0)[None, :]
-    return Problem(dag, space, TuningSet(points=N), points, truth, {})
+    truth = np.clip(truth_of(x, binding.sigma_map()["x"][0]), 0.0, 1.0)[None, :]
+    return Problem(dag, binding, space, TuningSet(points=N), points, truth, {})
 
 
 def phase(problem) -> np.ndarray:
@@ -111,11 +110,9 @@ class InterpEvaluator(CEvaluator):
         self.dags = {}
 
     def program(self, genome):
-        p = self.problem
-        sm = lower(p.dag, p.space.schedule(genome), p.sigmas, p.lower_config())
-        source, layout = super().program(genome)
-        self.dags[source] = sm.dag
-        return source, layout
+        source, layout, packed = super().program(genome)
+        self.dags[source] = self.problem.variant(genome).dag
+        return source, layout, packed
 
 
 @pytest.fixture

@@ -44,9 +44,9 @@ SIG_PAIRS = ((0.0, 0.0), (1e-8, 1e-8), (1e-4, 1e-4), (1.0, 1.0), (1e4, 1e4), (1e
              (1e4, 1e-8), (1.0, 0.0), (0.0, 1.0), (1e-2, 1.0))
 CORR_PAIRS = ((1.0, 1.0), (1e-4, 1e-4), (1e-8, 1e4))
 RHOS = (-0.9, 0.999999)
-BIG = 2.0 ** 52
+INTEGRAL_FROM = 2.0 ** 52
 
-MAGS = (1e300, -1e300, 1e200, 1e16, -1e16, BIG - 0.5, 2.0 ** 53, 1e8, -1e8, 1e-300, -1e-300,
+MAGS = (1e300, -1e300, 1e200, 1e16, -1e16, INTEGRAL_FROM - 0.5, 2.0 ** 53, 1e8, -1e8, 1e-300, -1e-300,
         5e-324, -5e-324, 2.2250738585072014e-308, -0.0)
 SMALL_MAGS = (1e300, -1e300, 1e8, -1e8, 1e-300, 5e-324, -0.0)
 GENERIC = (0.3, -2.7, 12345.6)
@@ -289,7 +289,7 @@ def _exp_truth(k, plain=None):
 def _floor_truth(ceil: bool):
     def truth(c):
         mu, s = c["xm"], c["xs"]
-        if abs(mu) >= BIG:  # every double there is an integer: floor is the identity
+        if abs(mu) >= INTEGRAL_FROM:  # every double there is an integer: floor is the identity
             return GLRef(mu, s * s, mu * mu + s * s, mu - 8.5 * s, mu + 8.5 * s, True)
         if s == 0.0:
             v = float(np.ceil(mu) if ceil else np.floor(mu))
@@ -314,7 +314,7 @@ def _fract_truth(period: float | None = None):
                                  else fract(x), mu, 0.0, ld=False)
         if period is None and not _double_defined(lambda x: fmod_floored(x, np.float64(per)), mu, s):
             return UNDEFINED  # x / c overflows in the window (a denormal divisor)
-        if abs(mu / per) >= BIG:  # the fract family is 0 there (docs/smoothing.md#fract-floor-ceil-mod)
+        if abs(mu / per) >= INTEGRAL_FROM:  # the fract family is 0 there (docs/smoothing.md#fract-floor-ceil-mod)
             return GLRef(0.0, 0.0, 0.0, 0.0, 0.0, True)
         return gl_periodic_1d(fn, per, mu, s, (0.0,))
     return truth
@@ -357,11 +357,11 @@ def unary_sigs() -> list[Sig]:
         Sig("abs", "abs(X)", unary_cases([*near(0.0), *MAGS, *GENERIC]), t1(np.abs, [0.0])),
         Sig("sign", "sign(X)", unary_cases([*near(0.0), *MAGS, *GENERIC]), t1(np.sign, [0.0]),
             bounded=True),
-        Sig("floor", "floor(X)", unary_cases([*near(0.0, 1.0, -2.0, 1e6), BIG, *MAGS, *GENERIC]),
+        Sig("floor", "floor(X)", unary_cases([*near(0.0, 1.0, -2.0, 1e6), INTEGRAL_FROM, *MAGS, *GENERIC]),
             _floor_truth(False)),
         Sig("ceil", "ceil(X)", unary_cases([*near(0.0, -2.0, 1e6), *MAGS, *GENERIC]),
             _floor_truth(True)),
-        Sig("fract", "fract(X)", unary_cases([*near(0.0, 1.0, -2.0, 1e6), 0.5, BIG, *MAGS,
+        Sig("fract", "fract(X)", unary_cases([*near(0.0, 1.0, -2.0, 1e6), 0.5, INTEGRAL_FROM, *MAGS,
                                               *GENERIC]), _fract_truth(1.0), bounded=True),
     ]
     for op, fn in (("asin", np.arcsin), ("acos", np.arccos)):
