@@ -20,7 +20,9 @@ from .render import parse_size
 
 class BarUI:
     """One tqdm bar per search (generation, evaluations, best error, frontier size, ETA);
-    notes are printed above the bar. Progress goes to stderr, so stdout stays for results."""
+    notes are printed above the bar. Progress goes to stderr, so stdout stays for results.
+    The rate and the ETA count only the variants evaluated in this run: a resumed search
+    replays its archive in moments, and counting that would show thousands a second."""
 
     def __init__(self, enabled: bool = True):
         self.enabled = enabled
@@ -41,6 +43,7 @@ class BarUI:
             self.search = p.search
             self.bar = tqdm(total=p.total, desc=f"{p.search:>4}", unit="variant",
                             file=sys.stderr, dynamic_ncols=True)
+        self.bar.initial = min(p.evaluated - p.new, p.total)  # replayed, not evaluated now
         self.bar.n = min(p.evaluated, p.total)
         best = "—" if p.best_error is None else f"{p.best_error:.4f}"
         self.bar.set_postfix_str(f"gen {p.generation + 1}/{p.generations}, best error {best}, "
