@@ -13,8 +13,6 @@ entry point).
 """
 from __future__ import annotations
 
-from pathlib import Path
-
 from shd_lang.variant import Variant
 
 from .build import CC, FLAGS, PRELUDE, BuildError, build, cache_key, compiler_version
@@ -64,7 +62,3 @@ def build_or_reason(text: str) -> tuple[str | None, str | None]:
 
 def toolchain() -> dict[str, str]:
     return {"compiler": compiler_version(CC), "flags": " ".join(FLAGS)}
-
-
-def prelude_path() -> Path:
-    return PRELUDE

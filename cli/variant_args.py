@@ -89,9 +89,9 @@ def bound_program(args) -> Bound:
 def pixel_program(args) -> Bound:
     """A scene program, or a pixel shader main(float x, float y[, float t]) with the pixel
     binding; an InputError for any other program."""
-    if args.scene:
-        return bound_program(args)
     bound = bound_program(args)
+    if args.scene:
+        return bound
     dag = bound.dag
     names = {d.name for d in dag.inputs}
     if not {"x", "y"} <= names or names - {"x", "y", "t"}:

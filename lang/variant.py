@@ -19,7 +19,7 @@ own seed keeps it: it rebuilds the variant it was measured as).
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
@@ -85,7 +85,6 @@ class Variant:
     dag: Dag
     layout: Layout
     means: int  # output lanes that are means; the rest (if any) are variances
-    rules_used: Mapping[str, int] = field(default_factory=dict)
 
     @property
     def key(self) -> str:
@@ -99,10 +98,6 @@ class Variant:
         """Draws per point of its largest Monte-Carlo group (1 without any): how much work a
         point costs, which decides how many points a backend call takes at once."""
         return max([nd.attrs[1] for nd in self.dag.nodes.values() if OPS[nd.op].group] or [1])
-
-    @property
-    def variances(self) -> int:
-        return len(self.dag.outputs) - self.means
 
     def pack(self, values: Mapping[str, object], n: int | None = None
              ) -> tuple[np.ndarray, np.ndarray]:
@@ -121,7 +116,6 @@ def variant(program: Dag, binding: Binding, choice: Choice = Choice(), seed: int
     schedule that does not fit the program."""
     binding.checked(program)
     sigmas = binding.sigma_map()
-    rules_used: dict[str, int] = {}
     if choice.mode == "plain":
         dag, means = program, len(program.outputs)
     elif choice.mode == "supersample":
@@ -129,7 +123,7 @@ def variant(program: Dag, binding: Binding, choice: Choice = Choice(), seed: int
                           pattern=choice.pattern)
         whole = Schedule(RuleChoice(MC, (("n", str(choice.samples)),)))
         sm = lower(program, whole, sigmas, cfg)
-        dag, means, rules_used = sm.dag, len(sm.means), sm.rules_used
+        dag, means = sm.dag, len(sm.means)
     else:
         schedule = choice.schedule
         if schedule.seed is not None:
@@ -139,6 +133,6 @@ def variant(program: Dag, binding: Binding, choice: Choice = Choice(), seed: int
         cfg = LowerConfig(want_variance=variance, seed=seed, pattern=choice.pattern,
                           rho_table=rho_table, sample_points=sample_points)
         sm = lower(program, schedule, sigmas, cfg)
-        dag, means, rules_used = sm.dag, len(sm.means), sm.rules_used
-    return Variant(program, binding, choice, seed, dag, binding.layout(dag), means, rules_used)
+        dag, means = sm.dag, len(sm.means)
+    return Variant(program, binding, choice, seed, dag, binding.layout(dag), means)
 

@@ -4,7 +4,7 @@ A scene program is `main(x, y, t, path)` and a pixel shader `main(x, y[, t])`; u
 pixel binding (shd_lang.binding.Binding.pixels) x, y are per pixel and t, path per-frame
 uniforms. What is rendered is a Variant (shd_lang.variant): the plain program, a smoothed
 one under a schedule, N-sample supersampling, or (render/truth.py) the ground truth.
-`run` evaluates a variant at any points, on the C backend or the interpreter, in blocks.
+render/points.py evaluates a variant at any points, on either backend, in blocks.
 """
 from __future__ import annotations
 

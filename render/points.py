@@ -12,9 +12,6 @@ from shd_lang.binding import bind_values
 from shd_lang.interp import run_nodes
 from shd_lang.variant import Variant
 
-BACKENDS = ("c", "interp")
-
-
 def values_for(v: Variant, values: Mapping[str, object]) -> dict[str, object]:
     """The entries of `values` that the variant's program takes."""
     return {d.name: values[d.name] for d in v.dag.inputs}

@@ -77,7 +77,8 @@ def truth_dir() -> Path:
     return cache_root() / "truth"
 
 
-def cached_pair(key: str | None, compute: Callable[[int], np.ndarray]) -> np.ndarray:
+def cached_pair(key: str | None, compute: Callable[[int], np.ndarray]
+                ) -> tuple[np.ndarray, float, bool]:
     """The two estimates (stacked) cached under `key` (one .npy of both; the key is
     completed with the pattern they are drawn from), or computed by compute(0) and compute(1)
     (independent streams) and cached; key None or SHD_NO_CACHE set: computed, not cached.

@@ -26,6 +26,7 @@ from shd_lang.variant import Variant
 from shd_render.denoise import denoise, timed_denoise
 from shd_render.image_error import rmse
 from shd_render.frame import Frame, frame_values, lanes_to_image
+from shd_render.points import values_for
 from shd_render.truth import SAMPLES, ground_truth
 
 
@@ -143,7 +144,7 @@ class FrameHarness:
 
     def _run(self, lib: str, v: Variant, time: float, path: int, repeats: int, threads: int):
         frame = self.s.frame(time, path)
-        var, uni = v.pack({d.name: frame_values(frame)[d.name] for d in v.dag.inputs})
+        var, uni = v.pack(values_for(v, frame_values(frame)))
         return self.pool.measure(Job(lib, v.layout, var, uni, repeats=repeats,
                                      warmup=1 if repeats > 1 else 0, threads=threads,
                                      want_outputs=True), self.timeout)
