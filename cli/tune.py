@@ -43,11 +43,16 @@ class BarUI:
             self.search = p.search
             self.bar = tqdm(total=p.total, desc=f"{p.search:>4}", unit="variant",
                             file=sys.stderr, dynamic_ncols=True)
+        self.bar.total = p.total  # grows in the extra generations a budget leaves room for
         self.bar.initial = min(p.evaluated - p.new, p.total)  # replayed, not evaluated now
         self.bar.n = min(p.evaluated, p.total)
         best = "—" if p.best_error is None else f"{p.best_error:.4f}"
-        self.bar.set_postfix_str(f"gen {p.generation + 1}/{p.generations}, best error {best}, "
-                                 f"frontier {p.frontier_size}, new {p.new}", refresh=False)
+        gen = (f"gen {p.generation + 1}/{p.generations}" if p.generation < p.generations
+               else f"extra gen {p.generation + 1 - p.generations}")
+        left = "" if p.seconds_left is None else \
+            f", budget left {int(p.seconds_left) // 60}:{int(p.seconds_left) % 60:02d}"
+        self.bar.set_postfix_str(f"{gen}, best error {best}, frontier {p.frontier_size}, "
+                                 f"new {p.new}{left}", refresh=False)
         self.bar.refresh()
 
     def close(self) -> None:

@@ -75,6 +75,9 @@ def test_the_evaluator_survives_every_kind_of_bad_variant():
     kinds = [None, "segv", "hang", "oom", "garbage", None]
 
     class Faulty(CEvaluator):
+        def _screen(self, genomes):  # each fault is its own program, and all are built
+            return [("ok", f"fault-{g[0]}", 1.0, None, 0) for g in genomes]
+
         def program(self, genome):
             v = self.problem.variant(genome[1:])
             return (faulty(backend.source(v), kinds[genome[0]]), v.layout,

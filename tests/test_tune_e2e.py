@@ -182,11 +182,14 @@ def test_a_terminated_tune_leaves_no_processes_and_resumes(tmp_path, how):
 def test_a_compiler_bug_in_one_variant_is_a_recorded_failure():
     """An internal error while lowering one genome is a failed fitness with the reason,
     not the end of the tune."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from shd_tuner.evaluate import CEvaluator
 
-    class Broken(CEvaluator):
-        def program(self, genome):
+    class Broken:
+        def variant(self, genome):
             raise AssertionError("boom")
 
-    (fit,) = Broken(problem=None, executor=None).evaluate([()])
+    with ThreadPoolExecutor(1) as ex:
+        (fit,) = CEvaluator(problem=Broken(), executor=ex).evaluate([()])
     assert not fit.ok and "internal error in shd" in fit.reason and "boom" in fit.reason

@@ -44,7 +44,7 @@ class FakeEvaluator:
         self.calls: list[str] = []
         self.fail = fail
 
-    def evaluate(self, genomes):
+    def evaluate(self, genomes, front=()):
         out = []
         for g in genomes:
             key = genome_key(g)

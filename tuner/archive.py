@@ -24,12 +24,16 @@ class Fitness:
     error: float
     ok: bool = True
     reason: str | None = None
-    nan: int = 0  # NaN values in the outputs (counted as 0 in the error)
-    c_hash: str | None = None  # identical C is measured once
+    nan: int = 0  # non-finite values in the outputs (counted as maximally wrong)
+    program: str | None = None  # the variant's content key: one program is evaluated once
+    # the time is the cost model's prediction, not a measurement (tuner/cost.py): the
+    # variant could not reach the frontier, so it was not built; frontiers never hold one
+    estimated: bool = False
+    work: float | None = None  # the variant's static work per point (tuner/cost.py)
 
     @staticmethod
-    def failed(reason: str, c_hash: str | None = None) -> "Fitness":
-        return Fitness(FAIL_TIME, FAIL_ERROR, False, reason, 0, c_hash)
+    def failed(reason: str, program: str | None = None) -> "Fitness":
+        return Fitness(FAIL_TIME, FAIL_ERROR, False, reason, 0, program)
 
 
 @dataclass(frozen=True)
@@ -51,6 +55,7 @@ class Record:
     @staticmethod
     def from_json(d: dict) -> "Record":
         f = dict(d["fitness"])
+        f.pop("c_hash", None)  # archives before the content key: identical C, re-evaluated
         for k in ("time", "error"):
             f[k] = math.nan if f[k] is None else float(f[k])
         return Record(d["search"], int(d["id"]), d["genome"], int(d["generation"]), Fitness(**f))
@@ -106,8 +111,8 @@ class Archive:
         return [r for r in self.records if r.search == search]
 
     def frontier(self, search: str) -> list[Record]:
-        """The search's frontier over every variant it evaluated (failures excluded),
-        fastest first."""
-        recs = {r.id: r for r in self.of(search) if r.fitness.ok}
+        """The search's frontier over every variant it measured (failures and estimated
+        times excluded), fastest first."""
+        recs = {r.id: r for r in self.of(search) if r.fitness.ok and not r.fitness.estimated}
         return [recs[i] for i in frontier([(r.fitness.time, r.fitness.error, r.id)
                                            for r in recs.values()])]

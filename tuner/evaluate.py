@@ -1,15 +1,23 @@
-"""The real evaluator: genome → variant (shd_lang.variant) → C → (time, error).
+"""The real evaluator: genome → variant (shd_lang.variant) → (time, error).
 
-Per batch, in three steps:
-1. lower and emit each genome's variant here (pure Python, fast); a schedule that cannot be lowered is
-   a failure with the compiler's message. Genomes whose C text is identical share one
-   measurement (within the batch and across the whole tune, through `known`).
-2. build and evaluate the unique programs on the tuning points in parallel on the executor;
-   the error is the clamped RMSE against the tuning-set ground truth, a NaN or infinite
-   value counting as maximally wrong (tuning_error).
-3. time each program that worked, one task at a time, so no timing runs while other
-   workers load the cores: single thread, minimum of `repeats` runs after a warm-up, in
-   microseconds per point.
+Per batch, in four steps:
+1. screen, in parallel on the executor (tuner/worker.screen): lower each genome, take its
+   variant's content key and static work, and its tuning error from the interpreter (the
+   reference semantics) on the tuning points; nothing is built. A schedule that cannot be
+   lowered is a failure with the compiler's message. Genomes with the same program share one
+   evaluation (within the batch and across the whole tune, through `known`).
+2. decide which programs to build: all of them until the cost model (tuner/cost.py) has
+   seen CALIBRATION timed variants; after that only those that could reach the search's
+   frontier `front` even if they ran `slack` times faster than the model predicts. The others
+   keep the interpreter's error and the predicted time, marked `estimated`: the search ranks
+   them, no frontier holds them.
+3. build and run the chosen programs on the tuning points in parallel; their error is the
+   compiled program's (tuning_error: the clamped RMSE against the tuning-set ground truth, a
+   NaN or infinite value counting as maximally wrong), exactly what evaluating every variant
+   in full gives.
+4. time each built program that worked, one task at a time, after every build and error run
+   of the batch has finished, so no timing runs while other work loads the cores: single
+   thread, the minimum of `repeats` runs after a warm-up, in microseconds per point.
 """
 from __future__ import annotations
 
@@ -17,15 +25,15 @@ from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import Sequence
 
-import numpy as np
-
 from shd_backend_c import api as backend
 from shd_lang.diagnostics import CompileError
 
 from . import worker
 from .archive import Fitness
+from .cost import CostModel
+from .executors import executor_workers
 from .genome import Genome
-from .problem import Problem
+from .problem import Problem, tuning_error
 
 
 @dataclass
@@ -35,69 +43,107 @@ class CEvaluator:
     timeout: float = 480.0  # the per-variant limit, seconds
     repeats: int = 5
     memory: int | None = None  # bytes a measuring process may take; None: no limit
-    known: dict[str, Fitness] = field(default_factory=dict)  # by C hash
-    measured: int = 0  # unique programs built and measured by this evaluator
+    screen: bool = True  # False: build and time every variant (the full evaluation)
+    known: dict[str, Fitness] = field(default_factory=dict)  # by program key
+    model: CostModel = field(default_factory=CostModel)
+    measured: int = 0  # programs built and timed by this evaluator
+    screened: int = 0  # programs given the interpreter's error and a predicted time
 
     def program(self, genome: Genome) -> tuple[str, object, tuple]:
         """The genome's C source, its input layout and the tuning points packed for it."""
         v = self.problem.variant(genome)
         return backend.source(v), v.layout, v.pack(self.problem.values())
 
-    def evaluate(self, genomes: Sequence[Genome]) -> list[Fitness]:
-        p = self.problem
+    def evaluate(self, genomes: Sequence[Genome],
+                 front: Sequence[tuple[float, float]] = ()) -> list[Fitness]:
+        """The genomes' fitnesses; `front`: the (time, error) points of the frontier the
+        search has measured so far."""
         results: list[Fitness | str] = []
-        pending: dict[str, tuple] = {}  # c hash -> (source, layout, packed points, future)
-        for g in genomes:
+        todo: dict[str, tuple] = {}  # program key -> (genome, work, interpreter error, nan)
+        for g, s in zip(genomes, self._screen(list(genomes))):
+            if s[0] == "failed":
+                results.append(Fitness.failed(s[1]))
+                continue
+            _, key, work, err, nan = s
+            results.append(key)
+            if key not in self.known and key not in todo:
+                todo[key] = (g, work, err, nan)
+        build = {}
+        for key, (g, work, err, nan) in todo.items():
+            if self.reaches(front, work, err):
+                build[key] = (g, work)
+            else:
+                self.known[key] = Fitness(self.model.predict(work) * 1e6, err, True, None, nan,
+                                          key, estimated=True, work=work)
+                self.screened += 1
+        self._measure(build)
+        return [r if isinstance(r, Fitness) else self.known[r] for r in results]
+
+    def reaches(self, front: Sequence[tuple[float, float]], work: float,
+                err: float | None) -> bool:
+        """Whether a program of this work and interpreter error could join the frontier:
+        no measured point is both at least as accurate and faster than its predicted time
+        divided by the model's slack."""
+        if not self.screen or err is None or not self.model.ready:
+            return True
+        fastest = self.model.predict(work) / self.model.slack * 1e6
+        return not any(t <= fastest and e <= err for t, e in front)
+
+    def _screen(self, genomes: list[Genome]) -> list[tuple]:
+        if not genomes:
+            return []
+        k = max(1, min(len(genomes), executor_workers(self.executor)))
+        size = -(-len(genomes) // k)
+        futures = [self.executor.submit(worker.screen, self.problem, genomes[i:i + size])
+                   for i in range(0, len(genomes), size)]
+        out = []
+        for fut, lo in zip(futures, range(0, len(genomes), size)):
+            ok, value = _result(fut, wrapped=False)
+            out += value if ok else [("failed", value)] * len(genomes[lo:lo + size])
+        return out
+
+    def _measure(self, build: dict[str, tuple[Genome, float]]) -> None:
+        p = self.problem
+        pending: dict[str, tuple] = {}  # key -> (source, layout, packed points, work, future)
+        for key, (g, work) in build.items():
             try:
                 source, layout, packed = self.program(g)
             except CompileError as exc:
-                results.append(Fitness.failed("lowering error: " + exc.render().splitlines()[0]))
+                self.known[key] = Fitness.failed(
+                    "lowering error: " + exc.render().splitlines()[0], key)
                 continue
-            except Exception as exc:  # noqa: BLE001 - a compiler bug costs one variant, not the tune
-                results.append(Fitness.failed(f"internal error in shd (a bug): "
-                                              f"{type(exc).__name__}: {exc}"))
-                continue
-            key = backend.key(source)
-            results.append(key)
-            if key in self.known or key in pending:
+            except Exception as exc:  # noqa: BLE001 - a compiler bug costs one variant
+                self.known[key] = Fitness.failed(f"internal error in shd (a bug): "
+                                                 f"{type(exc).__name__}: {exc}", key)
                 continue
             fut = self.executor.submit(worker.run_outputs, source, layout, *packed,
                                        self.timeout, self.memory)
-            pending[key] = (source, layout, packed, fut)
+            pending[key] = (source, layout, packed, work, fut)
         errors: dict[str, tuple[float, int]] = {}
-        for key, (source, layout, packed, fut) in pending.items():
+        for key, (source, layout, packed, work, fut) in pending.items():
             ok, value = _result(fut)
             if not ok:
                 self.known[key] = Fitness.failed(str(value), key)
                 continue
             errors[key] = tuning_error(value, p.truth)
-        for key, (source, layout, packed, _) in pending.items():  # the timing phase, one at a time
+        for key, (source, layout, packed, work, _) in pending.items():  # timing, one at a time
             if key not in errors:
                 continue
             fut = self.executor.submit(worker.run_timing, source, layout, *packed,
                                        self.timeout, self.repeats, 1, self.memory)
             ok, value = _result(fut)
             err, nan = errors[key]
-            self.known[key] = (Fitness(value * 1e6, err, True, None, nan, key) if ok
+            if ok:
+                self.model.observe(work, value)
+            self.known[key] = (Fitness(value * 1e6, err, True, None, nan, key, work=work) if ok
                                else Fitness.failed(f"timing: {value}", key))
         self.measured += len(pending)
-        return [r if isinstance(r, Fitness) else self.known[r] for r in results]
 
 
-def tuning_error(values: np.ndarray, truth: np.ndarray) -> tuple[float, int]:
-    """§9.3's clamped RMSE, except that a NaN or infinite value counts as maximally wrong
-    (max(GT, 1 - GT), at least 1/2) instead of as 0 or its clamp: near a truth of 0 or 1 those
-    would cost almost nothing, and the search would keep a variant that breaks. Returns
-    (error, how many values were not finite)."""
-    values = np.asarray(values, dtype=np.float64)
-    t = np.clip(np.nan_to_num(np.asarray(truth, dtype=np.float64)), 0.0, 1.0)
-    bad = ~np.isfinite(values)
-    d = np.where(bad, np.maximum(t, 1.0 - t), np.clip(np.where(bad, 0.0, values), 0.0, 1.0) - t)
-    return float(np.sqrt(np.mean(d * d))), int(bad.sum())
-
-
-def _result(fut) -> tuple[bool, object]:
+def _result(fut, wrapped: bool = True) -> tuple[bool, object]:
+    """A task's (ok, value); `wrapped`: the task itself returns (ok, value)."""
     try:
-        return fut.result()
+        value = fut.result()
     except Exception as exc:  # noqa: BLE001 - a lost worker is a failed measurement, not a crash
         return False, f"worker failed: {type(exc).__name__}: {exc}"
+    return value if wrapped else (True, value)

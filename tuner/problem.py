@@ -106,6 +106,18 @@ class Problem:
                        rho, truth.seconds, truth.cached, truth.own_rmse)
 
 
+def tuning_error(values: np.ndarray, truth: np.ndarray) -> tuple[float, int]:
+    """§9.3's clamped RMSE, except that a NaN or infinite value counts as maximally wrong
+    (max(GT, 1 - GT), at least 1/2) instead of as 0 or its clamp: near a truth of 0 or 1 those
+    would cost almost nothing, and the search would keep a variant that breaks. Returns
+    (error, how many values were not finite)."""
+    values = np.asarray(values, dtype=np.float64)
+    t = np.clip(np.nan_to_num(np.asarray(truth, dtype=np.float64)), 0.0, 1.0)
+    bad = ~np.isfinite(values)
+    d = np.where(bad, np.maximum(t, 1.0 - t), np.clip(np.where(bad, 0.0, values), 0.0, 1.0) - t)
+    return float(np.sqrt(np.mean(d * d))), int(bad.sum())
+
+
 def points_truth(dag: Dag, binding: Binding, tuning: TuningSet, points: np.ndarray,
                  threads: int = 0) -> Truth:
     """The ground truth (lanes, n) of the tuning points, from two independent estimates of

@@ -21,7 +21,10 @@ from .pareto import ranks
 
 
 class Evaluator(Protocol):
-    def evaluate(self, genomes: Sequence[Genome]) -> list[Fitness]: ...
+    def evaluate(self, genomes: Sequence[Genome],
+                 front: Sequence[tuple[float, float]] = ()) -> list[Fitness]:
+        """Fitnesses of the genomes; `front` is the search's measured frontier as (time,
+        error) points, which an evaluator may use to skip building hopeless variants."""
 
 
 @dataclass(frozen=True)
@@ -35,6 +38,9 @@ class SearchConfig:
     seed: int = 2
     tries: int = 100  # draws for an unseen genome before a seen one is accepted
     batch: int = 8  # genomes per evaluator call; the deadline is checked between calls
+    # after the configured generations, go on generation after generation until the
+    # deadline (there must be one): a budget left over keeps improving the frontier
+    extra: bool = False
 
     def check(self) -> None:
         bad = [f for f in self.families if f not in FAMILIES]
@@ -54,12 +60,13 @@ class Progress:
     best_error: float | None
     frontier_size: int
     total: int  # evaluations a complete search makes (the elites are not evaluated again)
+    seconds_left: float | None = None  # until the search's deadline; None: no deadline
 
 
 @dataclass
 class Outcome:
-    generations_done: int
-    complete: bool  # all generations ran (not stopped by the deadline)
+    generations_done: int  # extra generations included
+    complete: bool  # all configured generations ran (not stopped by the deadline)
     evaluated: int
     new: int
 
@@ -165,7 +172,8 @@ class Search:
             if self.deadline is not None and self.clock() >= self.deadline:
                 raise OutOfTime
             chunk = todo[start:start + self.config.batch]
-            for k, fit in zip(chunk, self.evaluator.evaluate([by_key[k] for k in chunk])):
+            front = [(r.fitness.time, r.fitness.error) for r in self.frontier_records()]
+            for k, fit in zip(chunk, self.evaluator.evaluate([by_key[k] for k in chunk], front)):
                 self.archive.add(self.config.name, k, self.generation, fit)
                 self.new += 1
             self._report()
@@ -186,8 +194,10 @@ class Search:
         ok = [r.fitness.error for r in recs if r.fitness.ok]
         c = self.config
         total = c.population + (c.population - round(0.25 * c.population)) * (c.generations - 1)
+        left = None if self.deadline is None else max(0.0, self.deadline - self.clock())
         self.progress(Progress(c.name, self.generation, c.generations, len(recs), self.new,
-                               min(ok) if ok else None, len(front), total))
+                               min(ok) if ok else None, len(front), max(total, len(recs)),
+                               left))
 
     # ---- the loop -------------------------------------------------------------------------------
     def run(self) -> Outcome:
@@ -209,7 +219,9 @@ class Search:
             n_cross = round(0.2 * c.population)
             n_guess = round(0.2 * c.population)
             n_mut = c.population - n_elite - n_cross - n_guess
-            for gen in range(1, c.generations):
+            gen = 1
+            while gen < c.generations or (c.extra and self.deadline is not None
+                                          and self.clock() < self.deadline):
                 self.generation = gen
                 pts = [(f.time, f.error, i) for i, f in enumerate(fits)]
                 rank = ranks(pts)
@@ -231,8 +243,9 @@ class Search:
                 population = elite + children
                 fits = self._evaluate(population)
                 done = gen + 1
+                gen += 1
         except OutOfTime:
             self._report()
-            return Outcome(done, False, len(self.records()), self.new)
+            return Outcome(done, done >= c.generations, len(self.records()), self.new)
         self._report()
         return Outcome(done, True, len(self.records()), self.new)

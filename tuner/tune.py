@@ -192,20 +192,24 @@ def _search(config: TuneConfig, out: Path, dag, binding: Binding, key: str, stat
         ui.note("warning: " + w)
     # The Dorn-only search runs first; ours then starts from its frontier (our rules include
     # Dorn's), so what the baseline found is where our search begins, not what it must rediscover.
+    budget = config.minutes * 60.0 if config.minutes is not None else None
+    # ours spends what the budget leaves after its generations on more generations
     searches = [SearchConfig("ours", population=config.population,
-                             generations=config.generations, seed=config.seed)]
+                             generations=config.generations, seed=config.seed,
+                             extra=budget is not None and config.search)]
     if config.dorn:
         searches.insert(0, SearchConfig("dorn", families=("exact", "dorn"), rhos=("zero",),
                                         population=config.population,
                                         generations=config.generations, seed=config.seed))
     start = time.monotonic()
-    budget = config.minutes * 60.0 if config.minutes is not None else None
     outcomes = {}
     evaluator = CEvaluator(problem, ex, timeout=config.variant_timeout,
                            memory=config.variant_memory)
-    for r in archive.records:  # identical C is measured once, across sessions too
-        if r.fitness.c_hash:
-            evaluator.known.setdefault(r.fitness.c_hash, r.fitness)
+    for r in archive.records:  # one program is evaluated once, across sessions too
+        if r.fitness.program:
+            evaluator.known.setdefault(r.fitness.program, r.fitness)
+            if r.fitness.ok and not r.fitness.estimated and r.fitness.work:
+                evaluator.model.observe(r.fitness.work, r.fitness.time * 1e-6)
     ui.note(f"searching on {executor_workers(ex)} worker(s)"
             + (f", {config.minutes:g} min budget" if budget else ""))
     for sc in searches:
@@ -222,9 +226,14 @@ def _search(config: TuneConfig, out: Path, dag, binding: Binding, key: str, stat
                                    ui.progress, seeds=seeds).run()
         ui.close()
         oc = outcomes[sc.name]
-        ui.note(f"{sc.name}: {oc.generations_done} generation(s), {oc.evaluated} variants "
-                f"({oc.new} new)" + ("" if oc.complete else ", not searched (--no-search)"
-                                     if not config.search else ", stopped by the time budget"))
+        extra = max(0, oc.generations_done - sc.generations)
+        ui.note(f"{sc.name}: {oc.generations_done} generation(s)"
+                + (f" ({sc.generations} + {extra} extra)" if extra else "")
+                + f", {oc.evaluated} variants ({oc.new} new)"
+                + ("" if oc.complete else ", not searched (--no-search)"
+                   if not config.search else ", stopped by the time budget")
+                + (f"; built and timed {evaluator.measured}, screened {evaluator.screened} "
+                   "so far" if config.search else ""))
         session["wall_seconds"][sc.name] = time.monotonic() - t0
         session["new"][sc.name] = oc.new
         _write_json(out / "tune.json", state)
@@ -238,7 +247,10 @@ def _search_stats(state: dict, archive: Archive, outcomes: dict) -> dict:
         wall = sum(s["wall_seconds"].get(name, 0.0) for s in state["sessions"])
         new = sum(s["new"].get(name, 0) for s in state["sessions"])
         stats[name] = {"evaluated": len(recs),
-                       "unique": len({r.fitness.c_hash for r in recs if r.fitness.c_hash}),
+                       "unique": len({r.fitness.program for r in recs if r.fitness.program}),
+                       "timed": len({r.fitness.program for r in recs if r.fitness.program
+                                     and r.fitness.ok and not r.fitness.estimated}),
+                       "estimated": sum(1 for r in recs if r.fitness.estimated),
                        "failures": sum(1 for r in recs if not r.fitness.ok),
                        "generations": oc.generations_done, "complete": oc.complete,
                        "wall_seconds": wall,

@@ -11,6 +11,11 @@ import numpy as np
 
 from shd_backend_c.api import Job, MeasurePool, build_or_reason
 from shd_lang.binding import Layout
+from shd_lang.diagnostics import CompileError
+from shd_render.points import run
+
+from .cost import work
+from .problem import Problem, tuning_error
 
 _POOL: MeasurePool | None = None
 
@@ -24,6 +29,29 @@ def _pool(memory: int | None = None) -> MeasurePool:
     if _POOL is None:
         _POOL = MeasurePool(memory_limit=memory)
     return _POOL
+
+
+def screen(problem: Problem, genomes: list) -> list[tuple]:
+    """Each genome lowered and run by the interpreter on the tuning points, nothing built:
+    ("ok", the variant's content key, its static work, its tuning error or None where the
+    interpreter could not run it, its non-finite count), or ("failed", the reason)."""
+    out = []
+    for g in genomes:
+        try:
+            v = problem.variant(g)
+        except CompileError as exc:
+            out.append(("failed", "lowering error: " + exc.render().splitlines()[0]))
+            continue
+        except Exception as exc:  # noqa: BLE001 - a compiler bug costs one variant, not the tune
+            out.append(("failed", f"internal error in shd (a bug): {type(exc).__name__}: {exc}"))
+            continue
+        try:
+            values = run(v, problem.values(), problem.points.shape[1], "interp")
+            err, nan = tuning_error(values, problem.truth)
+        except Exception:  # noqa: BLE001 - the compiled program decides; it is built and run
+            err, nan = None, 0
+        out.append(("ok", v.key, work(v.dag), err, nan))
+    return out
 
 
 def run_outputs(source: str, layout: Layout, varying: np.ndarray, uniform: np.ndarray,
