@@ -6,6 +6,7 @@
     build(source)              the shared library's path, compiled on a cache miss
     load(variant)              built and loaded: a Program whose run() takes Layout.pack's arrays
     MeasurePool, Job           run and time built libraries in isolated worker processes
+    InterleavedJob, Timed      time several libraries side by side, in rounds
     toolchain()                the compiler and flags, for reports
 
 Errors: BuildError (gcc failed or timed out), LoadError (a library without the expected
@@ -19,11 +20,11 @@ from .build import CC, FLAGS, PRELUDE, BuildError, build, cache_key, compiler_ve
 from .emit import emit_layout
 from .lifetime import die_with_parent
 from .load import LoadError, Program
-from .measure import Job, Measurement, MeasurePool
+from .measure import InterleavedJob, Job, Measurement, MeasurePool, Timed
 
-__all__ = ["BuildError", "Job", "LoadError", "Measurement", "MeasurePool", "Program",
-           "build", "build_or_reason", "die_with_parent", "key", "load", "source",
-           "standalone", "toolchain"]
+__all__ = ["BuildError", "InterleavedJob", "Job", "LoadError", "Measurement", "MeasurePool",
+           "Program", "Timed", "build", "build_or_reason", "die_with_parent", "key", "load",
+           "source", "standalone", "toolchain"]
 
 INCLUDE = '#include "prelude.h"'
 

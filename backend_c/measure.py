@@ -35,6 +35,7 @@ class Measurement:
     seconds_per_point: float | None = None
     outputs: np.ndarray | None = None
     reason: str | None = None
+    runs: np.ndarray | None = None  # an interleaved timing's seconds per point (entries, rounds)
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,25 @@ class Job:
     warmup: int = 1
     threads: int = 1
     want_outputs: bool = False
+
+
+@dataclass(frozen=True)
+class Timed:
+    """One program of an interleaved timing, run on these inputs with `threads` threads."""
+    lib_path: str
+    layout: Layout
+    varying: np.ndarray
+    uniform: np.ndarray
+    threads: int = 1
+
+
+@dataclass(frozen=True)
+class InterleavedJob:
+    """Time several programs side by side: a warm-up run of each, then `rounds` rounds that
+    run each once in turn (A B C A B C ...), so that a change in the machine's speed during
+    the job (another process, the clock) falls on every program alike."""
+    entries: tuple[Timed, ...]
+    rounds: int = 5
 
 
 class MeasurePool:
@@ -102,7 +122,7 @@ class MeasurePool:
         self._results_in.close()
         self._proc = self._jobs_out = self._results_in = self._reaper = None
 
-    def measure(self, job: Job, timeout: float | None = None) -> Measurement:
+    def measure(self, job: "Job | InterleavedJob", timeout: float | None = None) -> Measurement:
         if self._proc is None or self._jobs >= self.recycle or self._proc.poll() is not None:
             self._stop()
             self._start()
@@ -125,6 +145,8 @@ class MeasurePool:
             if value == "out of memory":
                 value += self._memory_note(None)
             return Measurement(False, reason=value)
+        if isinstance(job, InterleavedJob):
+            return Measurement(True, runs=value)
         return Measurement(True, value, outputs)
 
     def _memory_note(self, code: int | None) -> str:

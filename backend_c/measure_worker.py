@@ -3,7 +3,7 @@
     python -m shd_backend_c.measure_worker JOB_FD RESULT_FD [MEMORY_BYTES]
 
 Assumes it was started by `shd_backend_c.measure.MeasurePool`: JOB_FD is the read end of a
-pipe carrying pickled `Job`s (and `None` to stop), RESULT_FD the write end of a pipe that
+pipe carrying pickled `Job`s and `InterleavedJob`s (and `None` to stop), RESULT_FD the write end of a pipe that
 gets one `(status, value, outputs)` tuple per job, both framed by
 `multiprocessing.connection.Connection`. Guarantees: libraries are loaded once per path and
 kept loaded (dlopen caches by path anyway); an exception is reported as `("error", text,
@@ -42,19 +42,9 @@ def serve(jobs: Connection, results: Connection) -> None:
         if job is None:
             return
         try:
-            prog = loaded.get(job.lib_path)
-            if prog is None:
-                prog = loaded[job.lib_path] = Program(job.lib_path, job.layout)
-            n = job.varying.shape[1]
-            out = np.empty((job.layout.outputs, n))
-            for _ in range(job.warmup):
-                prog.run(job.varying, job.uniform, 0, job.threads, out)
-            best = float("inf")
-            for _ in range(max(1, job.repeats)):
-                start = time.perf_counter()
-                prog.run(job.varying, job.uniform, 0, job.threads, out)
-                best = min(best, time.perf_counter() - start)
-            reply = ("ok", best / max(n, 1), out if job.want_outputs else None)
+            out = None
+            reply = ("ok", interleaved(job, loaded), None) if hasattr(job, "entries") \
+                else single(job, loaded)
         except MemoryError:
             reply = ("error", "out of memory", None)
         except Exception as exc:  # noqa: BLE001 - reported to the caller as a failed measurement
@@ -67,6 +57,46 @@ def serve(jobs: Connection, results: Connection) -> None:
                 results.send(("error", "out of memory", None))
         except (BrokenPipeError, OSError):
             return  # the parent is gone
+
+
+def single(job, loaded: dict) -> tuple:
+    """A Job: warm-up runs, then the minimum of `repeats` timed runs; the outputs if asked."""
+    prog = _load(loaded, job.lib_path, job.layout)
+    n = job.varying.shape[1]
+    out = np.empty((job.layout.outputs, n))
+    for _ in range(job.warmup):
+        prog.run(job.varying, job.uniform, 0, job.threads, out)
+    best = float("inf")
+    for _ in range(max(1, job.repeats)):
+        start = time.perf_counter()
+        prog.run(job.varying, job.uniform, 0, job.threads, out)
+        best = min(best, time.perf_counter() - start)
+    return ("ok", best / max(n, 1), out if job.want_outputs else None)
+
+
+def _load(loaded: dict, path: str, layout) -> Program:
+    prog = loaded.get(path)
+    if prog is None:
+        prog = loaded[path] = Program(path, layout)
+    return prog
+
+
+def interleaved(job, loaded: dict) -> np.ndarray:
+    """Seconds per point (entries, rounds): a warm-up run of each entry, then round after
+    round of one run of each."""
+    runs = []
+    for e in job.entries:
+        prog = _load(loaded, e.lib_path, e.layout)
+        out = np.empty((e.layout.outputs, e.varying.shape[1]))
+        prog.run(e.varying, e.uniform, 0, e.threads, out)
+        runs.append((prog, e, out))
+    times = np.empty((len(runs), max(1, job.rounds)))
+    for r in range(times.shape[1]):
+        for k, (prog, e, out) in enumerate(runs):
+            start = time.perf_counter()
+            prog.run(e.varying, e.uniform, 0, e.threads, out)
+            times[k, r] = (time.perf_counter() - start) / max(e.varying.shape[1], 1)
+    return times
 
 
 def main(argv: list[str]) -> None:

@@ -3,12 +3,15 @@
 A variant (shd_lang.variant: the plain shader, a supersampled one, or a smoothed one under a
 schedule) is bound as frames bind it, the pixel position varying and time and camera path
 per-frame uniforms, and compiled; then, in an isolated measuring process:
-- frame time: the t = `time_frame` frame of path 1, single thread, minimum of `repeats` runs
-  after a warm-up; and the same with `threads` threads;
 - error: clamped RMSE against the cached ground truth at each held-out time on path 1, and
-  on path 2 for transfer; NaN values count as 0 and are counted.
-Results are cached per (C source, frame settings) in a JSON-lines file, so a resumed tune
-does not measure a variant twice (images are not cached: the caller keeps them as PNG).
+  on path 2 for transfer; NaN values count as 0 and are counted;
+- frame time (`time`, once every variant's errors are measured, nothing else running): the
+  t = `time_frame` frame of path 1, all the variants side by side in one job, on one thread
+  and on `threads` threads, a warm-up run of each and then `repeats` rounds of one run of
+  each (A B C A B C ...); a time is the median of its rounds, and every round is kept.
+Errors are cached per (C source, frame settings) in a JSON-lines file, so a resumed tune
+does not measure a variant twice (images are not cached: the caller keeps them as PNG);
+times are measured again in every session, side by side with what they are compared to.
 """
 from __future__ import annotations
 
@@ -19,7 +22,8 @@ from typing import Callable
 
 import numpy as np
 
-from shd_backend_c.api import Job, MeasurePool, build_or_reason, key as source_key, source
+from shd_backend_c.api import (InterleavedJob, Job, MeasurePool, Timed, build_or_reason,
+                                key as source_key, source)
 from shd_lang.binding import Binding
 from shd_lang.dag import Dag
 from shd_lang.variant import Variant
@@ -58,6 +62,9 @@ class Measured:
     errors: dict[str, float] | None = None  # path 1, by time
     transfer_errors: dict[str, float] | None = None  # the other paths, by time (averaged)
     nan: int = 0
+    # the frame times are medians of rounds measured side by side (FrameHarness.time)
+    frame_ms_runs: list[float] | None = None
+    frame_ms_threads_runs: list[float] | None = None
 
     @property
     def error(self) -> float | None:
@@ -72,12 +79,15 @@ class Measured:
         return {"ok": self.ok, "reason": self.reason, "frame_ms": self.frame_ms,
                 "frame_ms_threads": self.frame_ms_threads, "errors": self.errors or {},
                 "error": self.error, "transfer_errors": self.transfer_errors or {},
-                "transfer_error": self.transfer_error, "nan": self.nan}
+                "transfer_error": self.transfer_error, "nan": self.nan,
+                "frame_ms_runs": self.frame_ms_runs,
+                "frame_ms_threads_runs": self.frame_ms_threads_runs}
 
     @staticmethod
     def from_json(d: dict) -> "Measured":
         return Measured(d["ok"], d.get("reason"), d.get("frame_ms"), d.get("frame_ms_threads"),
-                        d.get("errors") or None, d.get("transfer_errors") or None, d.get("nan", 0))
+                        d.get("errors") or None, d.get("transfer_errors") or None, d.get("nan", 0),
+                        d.get("frame_ms_runs"), d.get("frame_ms_threads_runs"))
 
 
 class FrameHarness:
@@ -157,19 +167,44 @@ class FrameHarness:
         if lib is None:
             return Measured(False, reason), None
         s = self.s
-        n = s.width * s.height
-        main = self._run(lib, v, s.time_frame, s.paths[0], s.repeats, 1)
+        main = self._run(lib, v, s.time_frame, s.paths[0], 1, s.threads)
         if not main.ok:
             return Measured(False, f"frame t={s.time_frame:g}: {main.reason}"), None
-        frame_ms = main.seconds_per_point * n * 1e3
-        threaded = self._run(lib, v, s.time_frame, s.paths[0], s.repeats, s.threads)
-        frame_ms_threads = threaded.seconds_per_point * n * 1e3 if threaded.ok else None
         frames, reason = self._frames(lib, v, self._image(main.outputs))
         if frames is None:
             return Measured(False, reason), None
         errors, transfer, nan = self._score(frames, v.layout, lambda img, main: img)
-        return (Measured(True, None, frame_ms, frame_ms_threads, errors, transfer, nan),
+        return (Measured(True, None, None, None, errors, transfer, nan),
                 frames[(s.paths[0], s.time_frame)])
+
+    def time(self, variants: list[Variant]) -> list[tuple[list[float], list[float]] | str]:
+        """The frame times of the variants, measured side by side: per variant, the
+        milliseconds of each round on one thread and on `threads` threads, or the reason
+        they could not be timed. One interleaved job on the t = time_frame path-1 frame
+        (shd_backend_c InterleavedJob): a warm-up run of each, then `repeats` rounds."""
+        s = self.s
+        n = s.width * s.height
+        entries, where, out = [], [], []
+        for v in variants:
+            lib, reason = build_or_reason(source(v))
+            if lib is None:
+                out.append(reason)
+                continue
+            var, uni = v.pack(values_for(v, frame_values(s.frame(s.time_frame, s.paths[0]))))
+            where.append(len(out))
+            out.append(None)
+            entries += [Timed(lib, v.layout, var, uni, 1), Timed(lib, v.layout, var, uni, s.threads)]
+        if not entries:
+            return out
+        m = self.pool.measure(InterleavedJob(tuple(entries), s.repeats),
+                              self.timeout * len(entries))
+        for k, i in enumerate(where):
+            if not m.ok:
+                out[i] = f"timing: {m.reason}"
+                continue
+            one, many = (m.runs[2 * k + j] * n * 1e3 for j in (0, 1))
+            out[i] = ([float(x) for x in one], [float(x) for x in many])
+        return out
 
     def _frames(self, lib: str, v: Variant, main: np.ndarray | None = None
                 ) -> tuple[dict | None, str | None]:

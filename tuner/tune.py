@@ -20,6 +20,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Protocol
 
+import numpy as np
+
 from shd_backend_c import api as backend
 from shd_lang import patterns
 from shd_lang.binding import Binding
@@ -286,11 +288,15 @@ def _remeasure(config: TuneConfig, out: Path, problem: Problem, archive: Archive
                  + (len(with_mc) if config.denoise else 0))
         count = iter(range(1, total + 1))
 
-        def measured(label: str, slug: str, v) -> dict:
+        timed: list[tuple[dict, object]] = []  # (row, variant): timed side by side at the end
+
+        def measured(label: str, slug: str, v, **fields) -> dict:
             ui.note(f"  [{next(count)}/{total}] {label}")
             png = images / f"{slug}.png"
             m, image = h.measure(v, need_image=not png.exists())
-            row = {"label": label, **m.to_json(), "image": None}
+            row = {"label": label, **m.to_json(), "image": None, **fields}
+            if m.ok:
+                timed.append((row, v))
             if image is not None:
                 write_image(png, image)
             if m.ok:
@@ -310,8 +316,8 @@ def _remeasure(config: TuneConfig, out: Path, problem: Problem, archive: Archive
             for n in SS_COUNTS:
                 choice = Choice.supersample(n, pattern)
                 v = variant(dag, binding, choice, variant_seed(choice, main_frame))
-                ss[kind].append({**measured(f"SS{n}{suffix}", f"ss{n}-{pattern}", v),
-                                 "samples": n, "pattern": pattern})
+                ss[kind].append(measured(f"SS{n}{suffix}", f"ss{n}-{pattern}", v, samples=n,
+                                         pattern=pattern))
         fronts = {}
         programs = {}
         for name, front in tuning_fronts.items():
@@ -325,11 +331,11 @@ def _remeasure(config: TuneConfig, out: Path, problem: Problem, archive: Archive
                 atomic_write(c_dir / f"{name}-{rid}.c", backend.standalone(backend.source(v)))
                 programs[(name, rid)] = v
                 fams, rhos = family_counts(genome, problem.space)
-                rows.append({**measured(f"{name} #{rid}", f"{name}-{rid}", v),
-                             "id": rid, "schedule": f"schedules/{name}-{rid}.json",
-                             "c": f"c/{name}-{rid}.c",
-                             "tuning": {"time_us": r.fitness.time, "error": r.fitness.error},
-                             "genes": fams, "rho": rhos})
+                rows.append(measured(f"{name} #{rid}", f"{name}-{rid}", v, id=rid,
+                                     schedule=f"schedules/{name}-{rid}.json",
+                                     c=f"c/{name}-{rid}.c",
+                                     tuning={"time_us": r.fitness.time, "error": r.fitness.error},
+                                     genes=fams, rho=rhos))
             fronts[name] = rows
         denoised = []
         for row in [r for r in fronts.get("ours", []) if config.denoise and r["ok"]
@@ -352,6 +358,20 @@ def _remeasure(config: TuneConfig, out: Path, problem: Problem, archive: Archive
                                  "id": f"{row['id']}+{st.slug()}", "base_id": row["id"],
                                  "denoise": {**st.to_json(), "ms": dn_ms},
                                  "image": f"images/{pngs[st].name}"})
+        ui.note(f"timing {len(timed)} variants side by side ({s.repeats} rounds, 1 and "
+                f"{s.threads} threads)")
+        for (row, _), t in zip(timed, h.time([v for _, v in timed])):
+            if isinstance(t, str):
+                row.update(ok=False, reason=t)
+                failures.append({"search": "re-measure", "id": row.get("id"), "reason": t,
+                                 "genome": row["label"]})
+                continue
+            row["frame_ms_runs"], row["frame_ms_threads_runs"] = t
+            row["frame_ms"], row["frame_ms_threads"] = (float(np.median(x)) for x in t)
+        for row in denoised:
+            base_row = next(b for b in fronts["ours"] if b["id"] == row["base_id"])
+            for k in ("frame_ms", "frame_ms_threads"):
+                row[k] = base_row[k] + row["denoise"]["ms"] if base_row[k] is not None else None
         sizes = {k: len(v) for k, v in fronts.items()}
         if denoised:
             fronts["ours"] = fronts["ours"] + denoised
