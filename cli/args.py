@@ -215,7 +215,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_program_options(t, scene_default="plane")
     t.add_argument("--minutes", type=float, metavar="M",
                    help="wall-clock budget of the two searches (default: none; the searches "
-                   "stop after --generations)")
+                   "stop after --generations). With a budget, our search goes on past "
+                   "--generations until the budget ends")
     t.add_argument("--dorn-share", type=float, default=0.3, metavar="F",
                    help="share of --minutes for the Dorn-only search (default: 0.3)")
     t.add_argument("--no-dorn", action="store_true", help="skip the Dorn-only search")
@@ -232,7 +233,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ground-truth samples per point and per pixel, in each of the truth's "
                    f"two independent estimates (default: {TRUTH_SAMPLES})")
     t.add_argument("--repeats", type=int, default=5,
-                   help="timed runs per frame time, after a warm-up; the minimum is kept "
+                   help="rounds of the re-measured frame times: after a warm-up, every variant "
+                   "runs once per round, in turn; a time is the median of its rounds "
                    "(default: 5)")
     t.add_argument("--threads", type=int, default=0,
                    help="threads of the multi-threaded frame time (default: all cores)")

@@ -75,8 +75,8 @@ def test_the_evaluator_survives_every_kind_of_bad_variant():
     kinds = [None, "segv", "hang", "oom", "garbage", None]
 
     class Faulty(CEvaluator):
-        def _screen(self, genomes):  # each fault is its own program, and all are built
-            return [("ok", f"fault-{g[0]}", 1.0, None, 0) for g in genomes]
+        def _screen(self, genomes, interpret):  # each fault its own program, all built
+            return [("ok", f"fault-{g[0]}", 1.0, None, 0, 0.0) for g in genomes]
 
         def program(self, genome):
             v = self.problem.variant(genome[1:])

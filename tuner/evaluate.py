@@ -10,7 +10,8 @@ Per batch, in four steps:
    seen CALIBRATION timed variants; after that only those that could reach the search's
    frontier `front` even if they ran `slack` times faster than the model predicts. The others
    keep the interpreter's error and the predicted time, marked `estimated`: the search ranks
-   them, no frontier holds them.
+   them, no frontier holds them. The interpreter runs only while it saves more build time
+   than it costs (`_interpret`); without it, every new program is built.
 3. build and run the chosen programs on the tuning points in parallel; their error is the
    compiled program's (tuning_error: the clamped RMSE against the tuning-set ground truth, a
    NaN or infinite value counting as maximally wrong), exactly what evaluating every variant
@@ -21,6 +22,7 @@ Per batch, in four steps:
 """
 from __future__ import annotations
 
+import time
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import Sequence
@@ -35,6 +37,10 @@ from .executors import executor_workers
 from .genome import Genome
 from .problem import Problem, tuning_error
 
+PHASES = ("lower and interpret", "lower, emit, build, run", "time")
+PROBE_VARIANTS = 16  # variants interpreted before deciding whether the interpreter pays
+PROBE = 4  # when it does not pay, still interpret every PROBE-th batch, to notice a change
+
 
 @dataclass
 class CEvaluator:
@@ -48,6 +54,13 @@ class CEvaluator:
     model: CostModel = field(default_factory=CostModel)
     measured: int = 0  # programs built and timed by this evaluator
     screened: int = 0  # programs given the interpreter's error and a predicted time
+    interpreted: int = 0  # programs the interpreter ran
+    # wall seconds of each step, and the worker seconds of the interpreter and of building
+    phases: dict[str, float] = field(default_factory=lambda: dict.fromkeys(PHASES, 0.0))
+    interpret_seconds: float = 0.0
+    build_seconds: float = 0.0
+    built: int = 0
+    batches: int = 0
 
     def program(self, genome: Genome) -> tuple[str, object, tuple]:
         """The genome's C source, its input layout and the tuning points packed for it."""
@@ -60,14 +73,20 @@ class CEvaluator:
         search has measured so far."""
         results: list[Fitness | str] = []
         todo: dict[str, tuple] = {}  # program key -> (genome, work, interpreter error, nan)
-        for g, s in zip(genomes, self._screen(list(genomes))):
+        start = time.monotonic()
+        interpret = self._interpret()
+        for g, s in zip(genomes, self._screen(list(genomes), interpret)):
             if s[0] == "failed":
                 results.append(Fitness.failed(s[1]))
                 continue
-            _, key, work, err, nan = s
+            _, key, work, err, nan, seconds = s
             results.append(key)
             if key not in self.known and key not in todo:
                 todo[key] = (g, work, err, nan)
+                if interpret:
+                    self.interpreted += 1
+                    self.interpret_seconds += seconds
+        self.phases["lower and interpret"] += time.monotonic() - start
         build = {}
         for key, (g, work, err, nan) in todo.items():
             if self.reaches(front, work, err):
@@ -79,6 +98,19 @@ class CEvaluator:
         self._measure(build)
         return [r if isinstance(r, Fitness) else self.known[r] for r in results]
 
+    def stats(self) -> dict:
+        """What this session's evaluations cost, for frontier.json: programs built and timed,
+        interpreted, screened out; the wall seconds of each step; the cost model's fit."""
+        m = self.model
+        return {"built_and_timed": self.measured, "interpreted": self.interpreted,
+                "screened_out": self.screened, "wall_seconds": dict(self.phases),
+                "interpreter_seconds_per_variant": self.interpret_seconds / self.interpreted
+                if self.interpreted else None,
+                "build_seconds_per_variant": self.build_seconds / self.built
+                if self.built else None,
+                "cost_model": {"timed": len(m.ratios), "scale": m.scale if m.ratios else None,
+                               "slack": m.slack if m.ratios else None}}
+
     def reaches(self, front: Sequence[tuple[float, float]], work: float,
                 err: float | None) -> bool:
         """Whether a program of this work and interpreter error could join the frontier:
@@ -89,12 +121,28 @@ class CEvaluator:
         fastest = self.model.predict(work) / self.model.slack * 1e6
         return not any(t <= fastest and e <= err for t, e in front)
 
-    def _screen(self, genomes: list[Genome]) -> list[tuple]:
+    def _interpret(self) -> bool:
+        """Whether this batch's variants go through the interpreter first: only once the
+        cost model is calibrated, and only while it pays, i.e. while the interpreter's time
+        per variant is below the share of interpreted variants it spared from building times
+        a build's time (checked again every PROBE-th batch when it did not pay: the Gabor
+        noise of bricks costs the interpreter about as much as gcc)."""
+        if not (self.screen and self.model.ready):
+            return False
+        self.batches += 1
+        if self.interpreted < PROBE_VARIANTS or not self.built:
+            return True
+        per_variant = self.interpret_seconds / self.interpreted
+        saved = self.screened / self.interpreted * self.build_seconds / self.built
+        return per_variant < saved or self.batches % PROBE == 0
+
+    def _screen(self, genomes: list[Genome], interpret: bool) -> list[tuple]:
         if not genomes:
             return []
         k = max(1, min(len(genomes), executor_workers(self.executor)))
         size = -(-len(genomes) // k)
-        futures = [self.executor.submit(worker.screen, self.problem, genomes[i:i + size])
+        futures = [self.executor.submit(worker.screen, self.problem, genomes[i:i + size],
+                                        interpret)
                    for i in range(0, len(genomes), size)]
         out = []
         for fut, lo in zip(futures, range(0, len(genomes), size)):
@@ -105,6 +153,7 @@ class CEvaluator:
     def _measure(self, build: dict[str, tuple[Genome, float]]) -> None:
         p = self.problem
         pending: dict[str, tuple] = {}  # key -> (source, layout, packed points, work, future)
+        start = time.monotonic()
         for key, (g, work) in build.items():
             try:
                 source, layout, packed = self.program(g)
@@ -126,6 +175,12 @@ class CEvaluator:
                 self.known[key] = Fitness.failed(str(value), key)
                 continue
             errors[key] = tuning_error(value, p.truth)
+        wall = time.monotonic() - start
+        self.phases["lower, emit, build, run"] += wall
+        if pending:  # worker seconds: the wall time times the workers the builds kept busy
+            self.build_seconds += wall * min(len(pending), executor_workers(self.executor))
+            self.built += len(pending)
+        start = time.monotonic()
         for key, (source, layout, packed, work, _) in pending.items():  # timing, one at a time
             if key not in errors:
                 continue
@@ -138,6 +193,7 @@ class CEvaluator:
             self.known[key] = (Fitness(value * 1e6, err, True, None, nan, key, work=work) if ok
                                else Fitness.failed(f"timing: {value}", key))
         self.measured += len(pending)
+        self.phases["time"] += time.monotonic() - start
 
 
 def _result(fut, wrapped: bool = True) -> tuple[bool, object]:

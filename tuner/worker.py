@@ -7,6 +7,9 @@ as a failed result, never as a dead executor. Results are small tuples, never ex
 """
 from __future__ import annotations
 
+import threading
+import time
+
 import numpy as np
 
 from shd_backend_c.api import Job, MeasurePool, build_or_reason
@@ -17,24 +20,27 @@ from shd_render.points import run
 from .cost import work
 from .problem import Problem, tuning_error
 
-_POOL: MeasurePool | None = None
+_LOCAL = threading.local()  # a measuring pool per thread: a pool is one pipe to one process
 
 
 def _pool(memory: int | None = None) -> MeasurePool:
-    """This process's measuring pool, its worker's memory limited to `memory` bytes."""
-    global _POOL
-    if _POOL is not None and _POOL.memory_limit != memory:
-        _POOL.close()
-        _POOL = None
-    if _POOL is None:
-        _POOL = MeasurePool(memory_limit=memory)
-    return _POOL
+    """This thread's measuring pool, its worker's memory limited to `memory` bytes. Per
+    thread, because executors may run tasks on several threads of one process (Dask workers
+    do), and two jobs on one pool's pipe at once would swap their results."""
+    pool = getattr(_LOCAL, "pool", None)
+    if pool is not None and pool.memory_limit != memory:
+        pool.close()
+        pool = None
+    if pool is None:
+        pool = _LOCAL.pool = MeasurePool(memory_limit=memory)
+    return pool
 
 
-def screen(problem: Problem, genomes: list) -> list[tuple]:
-    """Each genome lowered and run by the interpreter on the tuning points, nothing built:
-    ("ok", the variant's content key, its static work, its tuning error or None where the
-    interpreter could not run it, its non-finite count), or ("failed", the reason)."""
+def screen(problem: Problem, genomes: list, interpret: bool = True) -> list[tuple]:
+    """Each genome lowered and, if `interpret`, run by the interpreter on the tuning points;
+    nothing is built: ("ok", the variant's content key, its static work, its tuning error or
+    None (not interpreted, or the interpreter could not run it), its non-finite count, the
+    seconds the interpreter took), or ("failed", the reason)."""
     out = []
     for g in genomes:
         try:
@@ -45,12 +51,14 @@ def screen(problem: Problem, genomes: list) -> list[tuple]:
         except Exception as exc:  # noqa: BLE001 - a compiler bug costs one variant, not the tune
             out.append(("failed", f"internal error in shd (a bug): {type(exc).__name__}: {exc}"))
             continue
-        try:
-            values = run(v, problem.values(), problem.points.shape[1], "interp")
-            err, nan = tuning_error(values, problem.truth)
-        except Exception:  # noqa: BLE001 - the compiled program decides; it is built and run
-            err, nan = None, 0
-        out.append(("ok", v.key, work(v.dag), err, nan))
+        err, nan, start = None, 0, time.perf_counter()
+        if interpret:
+            try:
+                values = run(v, problem.values(), problem.points.shape[1], "interp")
+                err, nan = tuning_error(values, problem.truth)
+            except Exception:  # noqa: BLE001 - the compiled program decides: it is built
+                err, nan = None, 0
+        out.append(("ok", v.key, work(v.dag), err, nan, time.perf_counter() - start))
     return out
 
 
