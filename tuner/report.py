@@ -248,6 +248,8 @@ def link(path, text: str) -> str:
 # Sections
 
 CSS = """
+.intro { font-size: 1.05em; max-width: 62em; }
+.zoom img { width: 192px; height: auto; image-rendering: pixelated; }
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 1.5em auto;
        max-width: 1280px; padding: 0 1em; color: #222; line-height: 1.4; }
 h1 { font-size: 1.5em; } h2 { font-size: 1.2em; margin-top: 1.8em;
@@ -307,8 +309,7 @@ def header_section(data: dict) -> str:
         ("threads (multi-threaded time)", esc(data.get("threads"))),
         ("command line", f'<code>{esc(data.get("command"))}</code>'),
     ]
-    return (f"<h1>shd tune: {esc(title_of(data))}</h1>\n" + _kv_table(rows) + "\n"
-            + search_table(data))
+    return "<h2>Setting</h2>\n" + _kv_table(rows) + "\n" + search_table(data)
 
 
 def search_table(data: dict) -> str:
@@ -331,6 +332,68 @@ def search_table(data: dict) -> str:
                     + "</tr>")
     return ('<table class="search"><caption>search</caption><thead>' + head
             + "</thead><tbody>" + "".join(body) + "</tbody></table>")
+
+
+def intro_section(data: dict) -> str:
+    """What the reader is looking at, and the headline in words, with the baseline named."""
+    frame = data.get("frame") or {}
+    scene = data.get("scene") or {}
+    headline = data.get("headline") or {}
+    star = find_by_id(data.get("ours"), headline.get("ours_star"))
+    ss = find_ss(data, headline.get("ss_star"))
+    text = [f"shd tuned <span class=\"mono\">{esc(data.get('shader'))}</span> on the "
+            f"{esc(scene.get('geometry'))} scene ({esc(scene.get('parallax'))} parallax) at "
+            f"{esc(frame.get('width'))} × {esc(frame.get('height'))}: it searched for rule "
+            "assignments that band-limit the shader (each node’s mean and variance under a "
+            "Gaussian pixel footprint), then rendered the frontier variants, the plain shader "
+            "and the baseline on full frames and measured each one’s frame time (one thread) "
+            "and its error against a ground truth of "
+            f"{esc(frame.get('truth_samples'))} samples per pixel. The baseline is "
+            "supersampling as a renderer does it: SS_N runs the shader at N points of a fixed "
+            "low-discrepancy pattern per pixel."]
+    if star is not None:
+        text.append(f"Ours* ({esc(star.get('label'))}) takes {fmt_ms(star.get('frame_ms'))} ms "
+                    f"at error {fmt_err(star.get('error'))}"
+                    + (f"; SS{esc(ss.get('samples'))}, the supersampling of about that time, "
+                       f"takes {fmt_ms(ss.get('frame_ms'))} ms at error "
+                       f"{fmt_err(ss.get('error'))}" if ss is not None else "") + ".")
+    speedups = {n: v for n, v in (headline.get("speedups") or {}).items() if _num(v) is not None}
+    wins = [f"{fmt_speedup(v)} at SS{esc(n)}’s error" for n, v in
+            sorted(speedups.items(), key=lambda kv: _sort_num(kv[0])) if v > 1.0]
+    losses = [f"{fmt_speedup(v)} at SS{esc(n)}’s error" for n, v in
+              sorted(speedups.items(), key=lambda kv: _sort_num(kv[0])) if v <= 1.0]
+    missing = [f"SS{esc(n)}" for n, v in (headline.get("speedups") or {}).items()
+               if _num(v) is None]
+    if wins:
+        text.append("At matched error, smoothing is faster than supersampling: "
+                    + ", ".join(wins) + ".")
+    if losses:
+        text.append("It is not faster (supersampling wins or ties): " + ", ".join(losses) + ".")
+    if missing:
+        text.append("No variant of ours reaches the error of " + ", ".join(missing) + ".")
+    return '<p class="intro">' + " ".join(text) + "</p>"
+
+
+def crops_section(data: dict, dir: Path) -> str:
+    """The crops the tune cut where the plain shader aliases most, shown at 4x, pixelated."""
+    crops = data.get("crops") or {}
+    images = crops.get("images") or {}
+    if not images:
+        return ""
+    x, y, w, h = crops.get("box") or (None,) * 4
+    labels = crops.get("labels") or {}
+    names = {"plain": "no AA (plain)", "ours_star": "Ours*", "ss_star": "SS* (about Ours*’s time)",
+             "truth": "ground truth"}
+    out = ['<div class="gallery zoom">']
+    for key in ("plain", "ours_star", "ss_star", "truth"):
+        if key in images:
+            cap = f"<b>{esc(names[key])}</b>" + (f"<br>{esc(labels[key])}" if key in labels
+                                                  else "")
+            out.append(_figure(dir, images[key], esc(names[key]), cap, small=False))
+    out.append("</div>")
+    return (f'<p class="note">A {esc(w)} × {esc(h)} pixel crop at x = {esc(x)}, y = {esc(y)} '
+            "(where the plain shader differs most from the ground truth), shown 4× with "
+            "square pixels.</p>" + "\n".join(out))
 
 
 def headline_section(data: dict) -> str:
@@ -570,7 +633,9 @@ def _long_code(text, limit: int = 160) -> str:
 
 
 def render_html(data: dict, usage: dict, dir: Path, plot_error: str | None = None) -> str:
-    body = [header_section(data), headline_section(data), plot_section(data, plot_error),
+    body = [f"<h1>shd tune: {esc(title_of(data))}</h1>", intro_section(data),
+            crops_section(data, Path(dir)), headline_section(data),
+            header_section(data), plot_section(data, plot_error),
             variants_section(data), images_section(data, Path(dir)), usage_section(usage),
             failures_section(data)]
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"

@@ -37,6 +37,7 @@ from shd_render.nan_debug import bad_pixels, trace_frame
 from shd_render.truth import program_key
 
 from .archive import Archive
+from .crops import write_crops
 from .dirlock import LOCK_NAME, locked
 from .evaluate import CEvaluator
 from .executors import executor_workers, make_executor
@@ -162,11 +163,13 @@ def tune(config: TuneConfig, out: Path, ui: UI = QuietUI()) -> dict:
     with make_executor(config.executor, config.workers) as ex, locked(out):
         # read again under the lock: a tune that ran meanwhile may have added a session
         state = _check_dir(out, config.identity(key))
-        outcomes, problem, archive, searches = _search(config, out, dag, binding, key, state,
-                                                       ex, ui)
+        outcomes, problem, archive, searches, evaluator = _search(
+            config, out, dag, binding, key, state, ex, ui)
         ui.note("re-measuring the frontiers and the baselines on full frames")
         result = _remeasure(config, out, problem, archive, searches, ui)
+        result["crops"] = _crops(out, result)
         result["search"] = _search_stats(state, archive, outcomes)
+        result["search"]["evaluation"] = evaluator.stats()
         result["version"] = STATE_VERSION
         result["command"] = config.command
         _write_json(out / "frontier.json", result)
@@ -239,7 +242,16 @@ def _search(config: TuneConfig, out: Path, dag, binding: Binding, key: str, stat
         session["wall_seconds"][sc.name] = time.monotonic() - t0
         session["new"][sc.name] = oc.new
         _write_json(out / "tune.json", state)
-    return outcomes, problem, archive, searches
+    return outcomes, problem, archive, searches, evaluator
+
+
+def _crops(out: Path, result: dict) -> dict | None:
+    """The report's zoomed crops: plain, Ours*, SS* (of about Ours*'s time), ground truth."""
+    h = result["headline"]
+    star = next((r for r in result["ours"] if r["id"] == h["ours_star"]), None)
+    ss = next((r for r in result["supersampling"] if r["samples"] == h["ss_star"]), None)
+    truth = next(iter(result["truth_images"].values()))
+    return write_crops(out, truth, {"plain": result["plain"], "ours_star": star, "ss_star": ss})
 
 
 def _search_stats(state: dict, archive: Archive, outcomes: dict) -> dict:
