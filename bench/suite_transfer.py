@@ -40,6 +40,8 @@ from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from suite_common import GEOMETRIES, ROOT, Combo, finished  # noqa: E402
 from suite_metrics import best_at_time, frontier_star  # noqa: E402
@@ -309,7 +311,6 @@ class Bench:
 
     problem: object
     harness: object
-    plain_ms: float | None
 
 
 def open_bench(tuned: Tuned, out: Path, pool) -> Bench:
@@ -320,7 +321,7 @@ def open_bench(tuned: Tuned, out: Path, pool) -> Bench:
     cache = out / "transfer" / f"measured-{tuned.combo.slug}.jsonl"
     harness = FrameHarness(tuned.dag, tuned.binding, frame_settings(tuned), pool, cache,
                            TIMEOUT, lambda s: None)
-    return Bench(problem, harness, tuned.data["plain"].get("frame_ms"))
+    return Bench(problem, harness)
 
 
 def brief(row: dict | None) -> dict | None:
@@ -342,8 +343,19 @@ def transfer_one(pair: Pair, pick: Pick, bench: Bench) -> dict:
     p = bench.problem
     v = variant(pair.target.dag, pair.target.binding, Choice.smooth(p.schedule(genome)))
     m, _ = bench.harness.measure(v, need_image=False)
+    if m.ok:  # timed side by side with the target's plain shader, for the ratio
+        plain = variant(pair.target.dag, pair.target.binding)
+        timed, plain_timed = bench.harness.time([v, plain])
+        if isinstance(timed, str):
+            m.ok, m.reason = False, timed
+        else:
+            m.frame_ms_runs, m.frame_ms_threads_runs = timed
+            m.frame_ms, m.frame_ms_threads = (float(np.median(x)) for x in timed)
+            if not isinstance(plain_timed, str):
+                row["plain_frame_ms"] = float(np.median(plain_timed[0]))
     row.update(m.to_json())
-    row["ratio"] = m.frame_ms / bench.plain_ms if m.frame_ms and bench.plain_ms else None
+    plain_ms = row.get("plain_frame_ms")
+    row["ratio"] = m.frame_ms / plain_ms if m.frame_ms and plain_ms else None
     row["default_gene"] = str(fill)
     row["genome"] = genome_key(genome)
     data = pair.target.data

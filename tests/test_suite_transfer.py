@@ -129,7 +129,7 @@ def test_transfer_both_ways(transferred, capsys):
             assert row["ok"], row["reason"]
             assert math.isfinite(row["error"]) and math.isfinite(row["transfer_error"])
             assert set(row["errors"]) == {"0.1", "0.4", "0.7"}
-            assert row["ratio"] == pytest.approx(row["frame_ms"] / tgt["plain"]["frame_ms"])
+            assert row["ratio"] == pytest.approx(row["frame_ms"] / row["plain_frame_ms"])
             assert row["native_ours_star"]["id"] == tgt["headline"]["ours_star"]
             assert row["native_dorn_star"]["id"] == tgt["headline"]["dorn_star"]
             best = st.best_at_time(tgt["ours"], row["frame_ms"])

@@ -12,7 +12,8 @@ Per batch, in four steps:
    keep the interpreter's error and the predicted time, marked `estimated`: the search ranks
    them, no frontier holds them. The interpreter runs only while it saves more build time
    than it costs (`_interpret`); without it, every new program is built.
-3. build and run the chosen programs on the tuning points in parallel; their error is the
+3. build and run the chosen programs on the tuning points in parallel (each worker lowers
+   and emits its genome: this process only collects results); their error is the
    compiled program's (tuning_error: the clamped RMSE against the tuning-set ground truth, a
    NaN or infinite value counting as maximally wrong), exactly what evaluating every variant
    in full gives.
@@ -150,41 +151,49 @@ class CEvaluator:
             out += value if ok else [("failed", value)] * len(genomes[lo:lo + size])
         return out
 
+    def _submit_build(self, genome: Genome):
+        """A future of (ok, (outputs, source, layout, varying, uniform)) or (ok, reason): in a
+        worker, which lowers the genome itself; in this process through `program` when a
+        subclass overrides it (the tests inject faulty C that way)."""
+        if type(self).program is CEvaluator.program:
+            return self.executor.submit(worker.build_and_run, self.problem, genome,
+                                        self.timeout, self.memory)
+        source, layout, (varying, uniform) = self.program(genome)
+        fut = self.executor.submit(worker.run_outputs, source, layout, varying, uniform,
+                                   self.timeout, self.memory)
+        return _Then(fut, lambda value: (value, source, layout, varying, uniform))
+
     def _measure(self, build: dict[str, tuple[Genome, float]]) -> None:
         p = self.problem
-        pending: dict[str, tuple] = {}  # key -> (source, layout, packed points, work, future)
+        pending: dict[str, tuple] = {}  # key -> (work, future)
         start = time.monotonic()
         for key, (g, work) in build.items():
             try:
-                source, layout, packed = self.program(g)
+                pending[key] = (work, self._submit_build(g))
             except CompileError as exc:
                 self.known[key] = Fitness.failed(
                     "lowering error: " + exc.render().splitlines()[0], key)
-                continue
             except Exception as exc:  # noqa: BLE001 - a compiler bug costs one variant
                 self.known[key] = Fitness.failed(f"internal error in shd (a bug): "
                                                  f"{type(exc).__name__}: {exc}", key)
-                continue
-            fut = self.executor.submit(worker.run_outputs, source, layout, *packed,
-                                       self.timeout, self.memory)
-            pending[key] = (source, layout, packed, work, fut)
         errors: dict[str, tuple[float, int]] = {}
-        for key, (source, layout, packed, work, fut) in pending.items():
+        programs: dict[str, tuple] = {}  # key -> (source, layout, varying, uniform)
+        for key, (work, fut) in pending.items():
             ok, value = _result(fut)
             if not ok:
                 self.known[key] = Fitness.failed(str(value), key)
                 continue
-            errors[key] = tuning_error(value, p.truth)
+            errors[key] = tuning_error(value[0], p.truth)
+            programs[key] = value[1:]
         wall = time.monotonic() - start
         self.phases["lower, emit, build, run"] += wall
         if pending:  # worker seconds: the wall time times the workers the builds kept busy
             self.build_seconds += wall * min(len(pending), executor_workers(self.executor))
             self.built += len(pending)
         start = time.monotonic()
-        for key, (source, layout, packed, work, _) in pending.items():  # timing, one at a time
-            if key not in errors:
-                continue
-            fut = self.executor.submit(worker.run_timing, source, layout, *packed,
+        for key, (source, layout, varying, uniform) in programs.items():  # timing, one at a time
+            work = pending[key][0]
+            fut = self.executor.submit(worker.run_timing, source, layout, varying, uniform,
                                        self.timeout, self.repeats, 1, self.memory)
             ok, value = _result(fut)
             err, nan = errors[key]
@@ -194,6 +203,17 @@ class CEvaluator:
                                else Fitness.failed(f"timing: {value}", key))
         self.measured += len(pending)
         self.phases["time"] += time.monotonic() - start
+
+
+class _Then:
+    """A future whose result is fn(value) of an (ok, value) future's value when ok."""
+
+    def __init__(self, fut, fn):
+        self.fut, self.fn = fut, fn
+
+    def result(self):
+        ok, value = self.fut.result()
+        return (True, self.fn(value)) if ok else (False, value)
 
 
 def _result(fut, wrapped: bool = True) -> tuple[bool, object]:

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 
+from shd_backend_c import api as backend
 from shd_backend_c.api import Job, MeasurePool, build_or_reason
 from shd_lang.binding import Layout
 from shd_lang.diagnostics import CompileError
@@ -60,6 +61,23 @@ def screen(problem: Problem, genomes: list, interpret: bool = True) -> list[tupl
                 err, nan = None, 0
         out.append(("ok", v.key, work(v.dag), err, nan, time.perf_counter() - start))
     return out
+
+
+def build_and_run(problem: Problem, genome, timeout: float, memory: int | None = None
+                  ) -> tuple[bool, object]:
+    """Lower, emit, build and run a genome's variant on the tuning points: (True, (outputs,
+    source, layout, varying, uniform)), the last four what timing it takes, or (False,
+    reason)."""
+    try:
+        v = problem.variant(genome)
+    except CompileError as exc:
+        return False, "lowering error: " + exc.render().splitlines()[0]
+    except Exception as exc:  # noqa: BLE001 - a compiler bug costs one variant, not the tune
+        return False, f"internal error in shd (a bug): {type(exc).__name__}: {exc}"
+    source = backend.source(v)
+    varying, uniform = v.pack(problem.values())
+    ok, value = run_outputs(source, v.layout, varying, uniform, timeout, memory)
+    return (True, (value, source, v.layout, varying, uniform)) if ok else (False, value)
 
 
 def run_outputs(source: str, layout: Layout, varying: np.ndarray, uniform: np.ndarray,
