@@ -207,7 +207,11 @@ class _Emitter:
         lines[-3:-3] = [t + "\n" for t in self.tables.values()]  # before the entry point
         lines += ["  " + h for h in hoisted]
         lines += [
-            "  #pragma omp parallel for num_threads(threads > 0 ? threads : 1) schedule(static)",
+            # chunks of 256 points handed out as threads finish theirs: static halves made a
+            # 2-thread frame as slow as 1 thread whenever another process held a core
+            # (results/threads/); 256 doubles per output lane keep threads off shared lines
+            "  #pragma omp parallel for num_threads(threads > 0 ? threads : 1) "
+            "schedule(dynamic, 256)",
             "  for (int64_t i = 0; i < n; ++i) {",
         ]
         lines += ["    " + b for b in body]

@@ -30,7 +30,7 @@ static const double shd_pattern_31edd35a48c517ee[64] = {
 
 SHD_EXPORT int shd_eval(int64_t n, const double *restrict varying, const double *restrict uniform, double *restrict out, int64_t point0, int threads) {
   (void)varying; (void)uniform; (void)point0;
-  #pragma omp parallel for num_threads(threads > 0 ? threads : 1) schedule(static)
+  #pragma omp parallel for num_threads(threads > 0 ? threads : 1) schedule(dynamic, 256)
   for (int64_t i = 0; i < n; ++i) {
 #line 1 "mc_fract.shd"
     const double n0 = varying[(int64_t)0 * n + i];

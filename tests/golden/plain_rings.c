@@ -8,7 +8,7 @@ SHD_EXPORT int shd_n_outputs(void) { return 3; }
 
 SHD_EXPORT int shd_eval(int64_t n, const double *restrict varying, const double *restrict uniform, double *restrict out, int64_t point0, int threads) {
   (void)varying; (void)uniform; (void)point0;
-  #pragma omp parallel for num_threads(threads > 0 ? threads : 1) schedule(static)
+  #pragma omp parallel for num_threads(threads > 0 ? threads : 1) schedule(dynamic, 256)
   for (int64_t i = 0; i < n; ++i) {
 #line 12 "plain_rings.shd"
     const double n4 = varying[(int64_t)0 * n + i];
