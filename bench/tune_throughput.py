@@ -91,7 +91,7 @@ def tune(a) -> dict:
                                                            "estimated", "generations",
                                                            "complete", "wall_seconds")}
                          for k in ("ours", "dorn") if k in search},
-            "evaluation": search.get("evaluation"), "headline": data["headline"]}
+            "evaluation": data.get("evaluation"), "headline": data["headline"]}
 
 
 def main(argv=None) -> int:

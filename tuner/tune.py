@@ -169,7 +169,7 @@ def tune(config: TuneConfig, out: Path, ui: UI = QuietUI()) -> dict:
         result = _remeasure(config, out, problem, archive, searches, ui)
         result["crops"] = _crops(out, result)
         result["search"] = _search_stats(state, archive, outcomes)
-        result["search"]["evaluation"] = evaluator.stats()
+        result["evaluation"] = evaluator.stats()
         result["version"] = STATE_VERSION
         result["command"] = config.command
         _write_json(out / "frontier.json", result)
