@@ -19,9 +19,12 @@ $(STAMP): pyproject.toml
 	     $(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[$(EXTRAS)]'; fi
 	touch $(STAMP)
 
+# The demo: zigzag on the plane, where smoothing beats pattern supersampling at SS4..SS16's
+# errors and not at SS2's (results/suite/README.md); 90 s of search keeps the whole job, the
+# install included, within 3 minutes on 2 cores.
 run: $(STAMP)
-	$(BIN)/shd tune examples/checkerboard.shd --scene plane --size 240x160 --minutes 2 \
-	    -o out/tune-checkerboard
+	$(BIN)/shd tune examples/zigzag.shd --scene plane --size 240x160 --minutes 1.5 \
+	    -o out/tune-zigzag
 
 # Both cores: pytest-xdist workers share one build cache (tests/conftest.py). WORKERS=0 runs
 # in this process (for --pdb or -x); extra pytest options go in PYTEST_ARGS.
