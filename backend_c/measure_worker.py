@@ -93,6 +93,10 @@ def interleaved(job, loaded: dict) -> np.ndarray:
     times = np.empty((len(runs), max(1, job.rounds)))
     for r in range(times.shape[1]):
         for k, (prog, e, out) in enumerate(runs):
+            # an untimed run first: the others' runs evicted this program's code and arrays
+            # from the caches, and a frame rendered after another of the same program (a
+            # renderer's next frame, `shd render`'s timed run) finds them there
+            prog.run(e.varying, e.uniform, 0, e.threads, out)
             start = time.perf_counter()
             prog.run(e.varying, e.uniform, 0, e.threads, out)
             times[k, r] = (time.perf_counter() - start) / max(e.varying.shape[1], 1)
