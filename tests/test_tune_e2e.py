@@ -1,6 +1,7 @@
 """`shd tune` end to end on a tiny frame: every report file, resuming, refusing to overwrite,
 and the command line's errors."""
 import json
+import statistics
 
 import pytest
 
@@ -13,6 +14,39 @@ pytestmark = pytest.mark.xdist_group("tune_e2e")  # one worker: the module fixtu
 @pytest.fixture(scope="module")
 def tuned(tiny_tune_master, tmp_path_factory):
     return copy_tune(tiny_tune_master, tmp_path_factory.mktemp("tune") / "checker")
+
+
+@pytest.mark.gcc
+def test_frame_times_are_medians_of_interleaved_rounds_and_the_report_opens_with_crops(tuned):
+    data = json.loads((tuned / "frontier.json").read_text())
+    rows = [data["plain"], *data["supersampling"], *data["ours"]]
+    for row in rows:
+        runs = row["frame_ms_runs"]
+        assert len(runs) == data["frame"]["repeats"]
+        assert row["frame_ms"] == pytest.approx(statistics.median(runs))
+        assert len(row["frame_ms_threads_runs"]) == len(runs)
+    crops = data["crops"]
+    assert set(crops["images"]) == {"plain", "ours_star", "ss_star", "truth"}
+    x, y, w, h = crops["box"]
+    assert w == h and 0 <= x <= data["frame"]["width"] - w and 0 <= y <= data["frame"]["height"] - h
+    for path in crops["images"].values():
+        assert (tuned / path).is_file()
+    html = (tuned / "report.html").read_text()
+    intro, crop, headline = (html.index(k) for k in ('class="intro"', "crop-plain.png",
+                                                      "<h2>Headline"))
+    assert intro < crop < headline
+    assert "low-discrepancy pattern" in html[intro:crop]
+
+
+def test_the_crop_is_where_the_plain_image_differs_most():
+    import numpy as np
+
+    from shd_tuner.crops import aliasing_box
+
+    truth = np.zeros((30, 40, 3))
+    plain = truth.copy()
+    plain[12:18, 25:31] = 1.0  # a 6x6 patch of error
+    assert aliasing_box(plain, truth, 6) == (25, 12)
 
 
 @pytest.mark.gcc
