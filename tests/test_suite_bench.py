@@ -148,7 +148,7 @@ def test_the_summary_refuses_missing_or_empty_directories(tmp_path, capsys):
 def test_the_runner_tunes_records_and_then_skips(tmp_path, capsys):
     tiny = ["--", "--points", "200", "--truth-samples", "48", "--population", "4",
             "--generations", "1", "--repeats", "1", "--workers", "1"]
-    argv = ["--combo", "checkerboard_none@plane", "--size", "40x24", "--minutes", "2",
+    argv = ["--combo", "checkerboard_none@plane", "--size", "40x24", "--minutes", "0.3",
             "-o", str(tmp_path), *tiny]
     assert suite.main(argv) == 0
     assert "done in" in capsys.readouterr().out
