@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 from shd_backend_c import api as backend
-from shd_lang.diagnostics import CompileError
 
 from . import worker
 from .archive import Fitness
@@ -60,7 +59,6 @@ class CEvaluator:
     phases: dict[str, float] = field(default_factory=lambda: dict.fromkeys(PHASES, 0.0))
     interpret_seconds: float = 0.0
     build_seconds: float = 0.0
-    built: int = 0
     batches: int = 0
 
     def program(self, genome: Genome) -> tuple[str, object, tuple]:
@@ -107,8 +105,8 @@ class CEvaluator:
                 "screened_out": self.screened, "wall_seconds": dict(self.phases),
                 "interpreter_seconds_per_variant": self.interpret_seconds / self.interpreted
                 if self.interpreted else None,
-                "build_seconds_per_variant": self.build_seconds / self.built
-                if self.built else None,
+                "build_seconds_per_variant": self.build_seconds / self.measured
+                if self.measured else None,
                 "cost_model": {"timed": len(m.ratios), "scale": m.scale if m.ratios else None,
                                "slack": m.slack if m.ratios else None}}
 
@@ -131,10 +129,10 @@ class CEvaluator:
         if not (self.screen and self.model.ready):
             return False
         self.batches += 1
-        if self.interpreted < PROBE_VARIANTS or not self.built:
+        if self.interpreted < PROBE_VARIANTS or not self.measured:
             return True
         per_variant = self.interpret_seconds / self.interpreted
-        saved = self.screened / self.interpreted * self.build_seconds / self.built
+        saved = self.screened / self.interpreted * self.build_seconds / self.measured
         return per_variant < saved or self.batches % PROBE == 0
 
     def _screen(self, genomes: list[Genome], interpret: bool) -> list[tuple]:
@@ -170,12 +168,8 @@ class CEvaluator:
         for key, (g, work) in build.items():
             try:
                 pending[key] = (work, self._submit_build(g))
-            except CompileError as exc:
-                self.known[key] = Fitness.failed(
-                    "lowering error: " + exc.render().splitlines()[0], key)
             except Exception as exc:  # noqa: BLE001 - a compiler bug costs one variant
-                self.known[key] = Fitness.failed(f"internal error in shd (a bug): "
-                                                 f"{type(exc).__name__}: {exc}", key)
+                self.known[key] = Fitness.failed(worker.lowering_failure(exc), key)
         errors: dict[str, tuple[float, int]] = {}
         programs: dict[str, tuple] = {}  # key -> (source, layout, varying, uniform)
         for key, (work, fut) in pending.items():
@@ -189,7 +183,6 @@ class CEvaluator:
         self.phases["lower, emit, build, run"] += wall
         if pending:  # worker seconds: the wall time times the workers the builds kept busy
             self.build_seconds += wall * min(len(pending), executor_workers(self.executor))
-            self.built += len(pending)
         start = time.monotonic()
         for key, (source, layout, varying, uniform) in programs.items():  # timing, one at a time
             work = pending[key][0]

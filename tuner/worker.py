@@ -16,6 +16,7 @@ from shd_backend_c import api as backend
 from shd_backend_c.api import Job, MeasurePool, build_or_reason
 from shd_lang.binding import Layout
 from shd_lang.diagnostics import CompileError
+from shd_lang.variant import Variant
 from shd_render.points import run
 
 from .cost import work
@@ -37,6 +38,22 @@ def _pool(memory: int | None = None) -> MeasurePool:
     return pool
 
 
+def lowering_failure(exc: Exception) -> str:
+    """Why a genome could not be lowered, as its failed fitness says it: the compiler's
+    message for a schedule that does not fit, or an internal error (a bug in shd)."""
+    if isinstance(exc, CompileError):
+        return "lowering error: " + exc.render().splitlines()[0]
+    return f"internal error in shd (a bug): {type(exc).__name__}: {exc}"
+
+
+def lowered(problem: Problem, genome) -> tuple[Variant | None, str | None]:
+    """(the genome's variant, None), or (None, the reason it could not be lowered)."""
+    try:
+        return problem.variant(genome), None
+    except Exception as exc:  # noqa: BLE001 - a compiler bug costs one variant, not the tune
+        return None, lowering_failure(exc)
+
+
 def screen(problem: Problem, genomes: list, interpret: bool = True) -> list[tuple]:
     """Each genome lowered and, if `interpret`, run by the interpreter on the tuning points;
     nothing is built: ("ok", the variant's content key, its static work, its tuning error or
@@ -44,13 +61,9 @@ def screen(problem: Problem, genomes: list, interpret: bool = True) -> list[tupl
     seconds the interpreter took), or ("failed", the reason)."""
     out = []
     for g in genomes:
-        try:
-            v = problem.variant(g)
-        except CompileError as exc:
-            out.append(("failed", "lowering error: " + exc.render().splitlines()[0]))
-            continue
-        except Exception as exc:  # noqa: BLE001 - a compiler bug costs one variant, not the tune
-            out.append(("failed", f"internal error in shd (a bug): {type(exc).__name__}: {exc}"))
+        v, reason = lowered(problem, g)
+        if v is None:
+            out.append(("failed", reason))
             continue
         err, nan, start = None, 0, time.perf_counter()
         if interpret:
@@ -68,12 +81,9 @@ def build_and_run(problem: Problem, genome, timeout: float, memory: int | None =
     """Lower, emit, build and run a genome's variant on the tuning points: (True, (outputs,
     source, layout, varying, uniform)), the last four what timing it takes, or (False,
     reason)."""
-    try:
-        v = problem.variant(genome)
-    except CompileError as exc:
-        return False, "lowering error: " + exc.render().splitlines()[0]
-    except Exception as exc:  # noqa: BLE001 - a compiler bug costs one variant, not the tune
-        return False, f"internal error in shd (a bug): {type(exc).__name__}: {exc}"
+    v, reason = lowered(problem, genome)
+    if v is None:
+        return False, reason
     source = backend.source(v)
     varying, uniform = v.pack(problem.values())
     ok, value = run_outputs(source, v.layout, varying, uniform, timeout, memory)
