@@ -62,11 +62,11 @@ class Timed:
 
 @dataclass(frozen=True)
 class InterleavedJob:
-    """Time several programs side by side: a warm-up run of each, then `rounds` rounds that
-    run each once in turn (A B C A B C ...), so that a change in the machine's speed during
-    the job (another process, the clock) falls on every program alike. Each timed run comes
-    right after an untimed run of the same program, so it finds its code and arrays in the
-    caches as a program timed on its own would."""
+    """Time several programs side by side: `rounds` rounds that time each once in turn
+    (A B C A B C ...), so that a change in the machine's speed during the job (another
+    process, the clock) falls on every program alike. Each timed run comes right after an
+    untimed run of the same program, so it finds its code and arrays in the caches as a
+    program timed on its own would."""
     entries: tuple[Timed, ...]
     rounds: int = 5
 

@@ -42,7 +42,6 @@ def serve(jobs: Connection, results: Connection) -> None:
         if job is None:
             return
         try:
-            out = None
             reply = ("ok", interleaved(job, loaded), None) if hasattr(job, "entries") \
                 else single(job, loaded)
         except MemoryError:
@@ -53,7 +52,7 @@ def serve(jobs: Connection, results: Connection) -> None:
             try:
                 results.send(reply)
             except MemoryError:  # the outputs fit, but not a pickled copy of them as well
-                reply = out = None
+                reply = None
                 results.send(("error", "out of memory", None))
         except (BrokenPipeError, OSError):
             return  # the parent is gone
@@ -82,14 +81,10 @@ def _load(loaded: dict, path: str, layout) -> Program:
 
 
 def interleaved(job, loaded: dict) -> np.ndarray:
-    """Seconds per point (entries, rounds): a warm-up run of each entry, then round after
-    round of one run of each."""
-    runs = []
-    for e in job.entries:
-        prog = _load(loaded, e.lib_path, e.layout)
-        out = np.empty((e.layout.outputs, e.varying.shape[1]))
-        prog.run(e.varying, e.uniform, 0, e.threads, out)
-        runs.append((prog, e, out))
+    """Seconds per point (entries, rounds): round after round of one timed run of each
+    entry, each right after an untimed run of the same entry."""
+    runs = [(_load(loaded, e.lib_path, e.layout), e,
+             np.empty((e.layout.outputs, e.varying.shape[1]))) for e in job.entries]
     times = np.empty((len(runs), max(1, job.rounds)))
     for r in range(times.shape[1]):
         for k, (prog, e, out) in enumerate(runs):

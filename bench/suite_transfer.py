@@ -40,8 +40,6 @@ from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from suite_common import GEOMETRIES, ROOT, Combo, finished  # noqa: E402
 from suite_metrics import best_at_time, frontier_star  # noqa: E402
@@ -343,23 +341,22 @@ def transfer_one(pair: Pair, pick: Pick, bench: Bench) -> dict:
     p = bench.problem
     v = variant(pair.target.dag, pair.target.binding, Choice.smooth(p.schedule(genome)))
     m, _ = bench.harness.measure(v, need_image=False)
+    row.update(m.to_json())
     if m.ok:  # timed side by side with the target's plain shader, for the ratio
         plain = variant(pair.target.dag, pair.target.binding)
         timed, plain_timed = bench.harness.time([v, plain])
         if isinstance(timed, str):
-            m.ok, m.reason = False, timed
+            row.update(ok=False, reason=timed)
         else:
-            m.frame_ms_runs, m.frame_ms_threads_runs = timed
-            m.frame_ms, m.frame_ms_threads = (float(np.median(x)) for x in timed)
+            row.update(timed)
             if not isinstance(plain_timed, str):
-                row["plain_frame_ms"] = float(np.median(plain_timed[0]))
-    row.update(m.to_json())
-    plain_ms = row.get("plain_frame_ms")
-    row["ratio"] = m.frame_ms / plain_ms if m.frame_ms and plain_ms else None
+                row["plain_frame_ms"] = plain_timed["frame_ms"]
+    frame_ms, plain_ms = row["frame_ms"], row.get("plain_frame_ms")
+    row["ratio"] = frame_ms / plain_ms if frame_ms and plain_ms else None
     row["default_gene"] = str(fill)
     row["genome"] = genome_key(genome)
     data = pair.target.data
-    best = best_at_time(data["ours"], m.frame_ms) if m.frame_ms else None
+    best = best_at_time(data["ours"], frame_ms) if frame_ms else None
     row["native_best_error_at_time"] = None if best is None else best["error"]
     row["native_best_id_at_time"] = None if best is None else best["id"]
     row["native_ours_star"] = brief(frontier_star(data, "ours"))

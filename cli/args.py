@@ -233,9 +233,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ground-truth samples per point and per pixel, in each of the truth's "
                    f"two independent estimates (default: {TRUTH_SAMPLES})")
     t.add_argument("--repeats", type=int, default=5,
-                   help="rounds of the re-measured frame times: after a warm-up, every variant "
-                   "runs once per round, in turn; a time is the median of its rounds "
-                   "(default: 5)")
+                   help="rounds of the re-measured frame times: every variant is timed once "
+                   "per round, in turn, each time right after an untimed run; a time is the "
+                   "median of its rounds (default: 5)")
     t.add_argument("--threads", type=int, default=0,
                    help="threads of the multi-threaded frame time (default: all cores)")
     t.add_argument("--executor", metavar="process|tcp://HOST:PORT",

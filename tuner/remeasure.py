@@ -7,8 +7,9 @@ per-frame uniforms, and compiled; then, in an isolated measuring process:
   on path 2 for transfer; NaN values count as 0 and are counted;
 - frame time (`time`, once every variant's errors are measured, nothing else running): the
   t = `time_frame` frame of path 1, all the variants side by side in one job, on one thread
-  and on `threads` threads, a warm-up run of each and then `repeats` rounds of one run of
-  each (A B C A B C ...); a time is the median of its rounds, and every round is kept.
+  and on `threads` threads, `repeats` rounds that time each once in turn (A B C A B C ...),
+  each timed run right after an untimed run of the same program; a time is the median of its
+  rounds, and every round is kept.
 Errors are cached per (C source, frame settings) in a JSON-lines file, so a resumed tune
 does not measure a variant twice (images are not cached: the caller keeps them as PNG);
 times are measured again in every session, side by side with what they are compared to.
@@ -177,11 +178,13 @@ class FrameHarness:
         return (Measured(True, None, None, None, errors, transfer, nan),
                 frames[(s.paths[0], s.time_frame)])
 
-    def time(self, variants: list[Variant]) -> list[tuple[list[float], list[float]] | str]:
-        """The frame times of the variants, measured side by side: per variant, the
-        milliseconds of each round on one thread and on `threads` threads, or the reason
-        they could not be timed. One interleaved job on the t = time_frame path-1 frame
-        (shd_backend_c InterleavedJob): a warm-up run of each, then `repeats` rounds."""
+    def time(self, variants: list[Variant]) -> list[dict | str]:
+        """The frame times of the variants, measured side by side: per variant, Measured's
+        time fields (frame_ms and frame_ms_threads, the medians of the milliseconds of each
+        round in frame_ms_runs and frame_ms_threads_runs, on one thread and on `threads`
+        threads), or the reason they could not be timed. One interleaved job on the
+        t = time_frame path-1 frame (shd_backend_c InterleavedJob): `repeats` rounds, each
+        timed run right after an untimed run of the same program."""
         s = self.s
         n = s.width * s.height
         entries, where, out = [], [], []
@@ -202,8 +205,9 @@ class FrameHarness:
             if not m.ok:
                 out[i] = f"timing: {m.reason}"
                 continue
-            one, many = (m.runs[2 * k + j] * n * 1e3 for j in (0, 1))
-            out[i] = ([float(x) for x in one], [float(x) for x in many])
+            one, many = ([float(x) for x in m.runs[2 * k + j] * n * 1e3] for j in (0, 1))
+            out[i] = {"frame_ms": float(np.median(one)), "frame_ms_threads": float(np.median(many)),
+                      "frame_ms_runs": one, "frame_ms_threads_runs": many}
         return out
 
     def _frames(self, lib: str, v: Variant, main: np.ndarray | None = None
@@ -243,14 +247,15 @@ class FrameHarness:
                 transfer.setdefault(f"{time:g}", []).append(err)
         return errors, {k: float(np.mean(v)) for k, v in transfer.items()}, nan
 
-    def measure_denoised(self, v: Variant, settings: list, base: Measured,
+    def measure_denoised(self, v: Variant, settings: list,
                          need_image: Callable[[object], bool] = lambda st: True
                          ) -> list[tuple[Measured, float | None, np.ndarray | None]]:
         """The variant's frames denoised at each setting (render/denoise.Setting): per
-        setting, the errors and the frame times plus the denoiser's single-threaded time on
-        the t = time_frame frame (minimum of `repeats`), the denoiser's ms, and the denoised
-        main image if need_image(setting). The frames are rendered once for all settings;
-        measurements are cached like `measure` (a cached one keeps its times)."""
+        setting, the errors, the denoiser's single-threaded ms on the t = time_frame frame
+        (minimum of `repeats`), and the denoised main image if need_image(setting); a denoised
+        frame's time is the variant's (`time`) plus the denoiser's, which the caller adds.
+        The frames are rendered once for all settings; measurements are cached like
+        `measure` (a cached one keeps its denoiser time)."""
         text = source(v)
         base_key = source_key(text) + "|" + self.s.key() + "|"
         results: dict = {}
@@ -285,10 +290,7 @@ class FrameHarness:
                 results[st] = (Measured.from_json(rec["measured"]), rec.get("denoise_ms"), image)
                 continue
             dn_ms = shown["seconds"] * 1e3
-            m = Measured(True, None,
-                         base.frame_ms + dn_ms if base.frame_ms is not None else None,
-                         base.frame_ms_threads + dn_ms if base.frame_ms_threads is not None
-                         else None, errors, transfer, nan)
+            m = Measured(True, None, None, None, errors, transfer, nan)
             rec = {"key": key, "measured": m.to_json(), "denoise_ms": dn_ms}
             if self.cache_path is not None:
                 with self.cache_path.open("a") as fh:

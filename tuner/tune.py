@@ -20,8 +20,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Protocol
 
-import numpy as np
-
 from shd_backend_c import api as backend
 from shd_lang import patterns
 from shd_lang.binding import Binding
@@ -45,7 +43,7 @@ from .genome import family_counts, parse_genome
 from .machine import machine
 from .pareto import frontier, frontier_time_at
 from .problem import Problem, TuningSet
-from .remeasure import FrameHarness, FrameSettings, Measured
+from .remeasure import FrameHarness, FrameSettings
 from .report import write_report
 from .search import Progress, Search, SearchConfig
 
@@ -356,7 +354,6 @@ def _remeasure(config: TuneConfig, out: Path, problem: Problem, archive: Archive
                     f"({len(config.denoise)} setting{'s' * (len(config.denoise) != 1)})")
             pngs = {st: images / f"ours-{row['id']}-{st.slug()}.png" for st in config.denoise}
             results = h.measure_denoised(programs[("ours", row["id"])], list(config.denoise),
-                                         Measured.from_json(row),
                                          need_image=lambda st: not pngs[st].exists())
             for st, (m, dn_ms, image) in zip(config.denoise, results):
                 if image is not None:
@@ -378,8 +375,7 @@ def _remeasure(config: TuneConfig, out: Path, problem: Problem, archive: Archive
                 failures.append({"search": "re-measure", "id": row.get("id"), "reason": t,
                                  "genome": row["label"]})
                 continue
-            row["frame_ms_runs"], row["frame_ms_threads_runs"] = t
-            row["frame_ms"], row["frame_ms_threads"] = (float(np.median(x)) for x in t)
+            row.update(t)
         for row in denoised:
             base_row = next(b for b in fronts["ours"] if b["id"] == row["base_id"])
             for k in ("frame_ms", "frame_ms_threads"):
