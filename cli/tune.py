@@ -50,7 +50,7 @@ class BarUI:
         gen = (f"gen {p.generation + 1}/{p.generations}" if p.generation < p.generations
                else f"extra gen {p.generation + 1 - p.generations}")
         left = "" if p.seconds_left is None else \
-            f", budget left {int(p.seconds_left) // 60}:{int(p.seconds_left) % 60:02d}"
+            f", budget left {tqdm.format_interval(p.seconds_left)}"
         self.bar.set_postfix_str(f"{gen}, best error {best}, frontier {p.frontier_size}, "
                                  f"new {p.new}{left}", refresh=False)
         self.bar.refresh()

@@ -28,19 +28,16 @@ def write_crops(out: Path, truth_image: str, shown: dict[str, dict]) -> dict | N
     """Crop the truth and each shown row's image (name -> frontier.json row) into
     out/images/crop-NAME.png; returns frontier.json's "crops" entry, or None without a
     plain image to find the aliasing in."""
-    plain = shown.get("plain")
-    if not plain or not plain.get("image") or not (out / truth_image).is_file():
+    paths = {"truth": truth_image, **{k: r.get("image") for k, r in shown.items() if r}}
+    full = {k: read_image(out / p) for k, p in paths.items() if p and (out / p).is_file()}
+    if "plain" not in full or "truth" not in full:
         return None
-    truth = read_image(out / truth_image)
-    size = max(8, min(CROP, min(truth.shape[:2]) // 3))
-    x, y = aliasing_box(read_image(out / plain["image"]), truth, size)
+    size = max(8, min(CROP, min(full["truth"].shape[:2]) // 3))
+    x, y = aliasing_box(full["plain"], full["truth"], size)
     images = {}
-    for name, path in [("truth", truth_image)] + [(k, r.get("image")) for k, r in shown.items()
-                                                   if r]:
-        if not path or not (out / path).is_file():
-            continue
+    for name, image in full.items():
         rel = f"images/crop-{name}.png"
-        write_image(out / rel, read_image(out / path)[y:y + size, x:x + size])
+        write_image(out / rel, image[y:y + size, x:x + size])
         images[name] = rel
     return {"box": [x, y, size, size], "images": images,
             "labels": {k: r.get("label") for k, r in shown.items() if r}}

@@ -357,13 +357,13 @@ def intro_section(data: dict) -> str:
                     + (f"; SS{esc(ss.get('samples'))}, the supersampling of about that time, "
                        f"takes {fmt_ms(ss.get('frame_ms'))} ms at error "
                        f"{fmt_err(ss.get('error'))}" if ss is not None else "") + ".")
-    speedups = {n: v for n, v in (headline.get("speedups") or {}).items() if _num(v) is not None}
-    wins = [f"{fmt_speedup(v)} at SS{esc(n)}’s error" for n, v in
-            sorted(speedups.items(), key=lambda kv: _sort_num(kv[0])) if v > 1.0]
-    losses = [f"{fmt_speedup(v)} at SS{esc(n)}’s error" for n, v in
-              sorted(speedups.items(), key=lambda kv: _sort_num(kv[0])) if v <= 1.0]
-    missing = [f"SS{esc(n)}" for n, v in (headline.get("speedups") or {}).items()
-               if _num(v) is None]
+    wins, losses, missing = [], [], []
+    for n, v in sorted((headline.get("speedups") or {}).items(),
+                       key=lambda kv: _sort_num(kv[0])):
+        if _num(v) is None:
+            missing.append(f"SS{esc(n)}")
+        else:
+            (wins if v > 1.0 else losses).append(f"{fmt_speedup(v)} at SS{esc(n)}’s error")
     if wins:
         text.append("At matched error, smoothing is faster than supersampling: "
                     + ", ".join(wins) + ".")
