@@ -218,7 +218,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "stop after --generations). With a budget, our search goes on past "
                    "--generations until the budget ends")
     t.add_argument("--dorn-share", type=float, default=0.3, metavar="F",
-                   help="share of --minutes for the Dorn-only search (default: 0.3)")
+                   help="share of --minutes the Dorn-only search gets first (default: 0.3); if it "
+                   "stops there, it goes on with what our search leaves of the budget")
     t.add_argument("--no-dorn", action="store_true", help="skip the Dorn-only search")
     t.add_argument("--seed", type=int, default=2, help="seed of the search (default: 2)")
     t.add_argument("--population", type=int, default=40, help="population (default: 40)")

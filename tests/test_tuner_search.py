@@ -11,7 +11,7 @@ from shd_lang.binding import Binding
 from shd_tuner.archive import Archive, Fitness
 from shd_tuner.genome import FAMILIES, Gene, GeneSpace, genome_key, parse_genome
 from shd_tuner.pareto import frontier, ranks
-from shd_tuner.search import Search, SearchConfig
+from shd_tuner.search import Search, SearchConfig, run_in_budget
 
 SRC = """
 float main(float x, float y, float t) {
@@ -243,3 +243,52 @@ def test_out_of_time_is_not_raised_to_the_caller(space):
                deadline=0.0, clock=lambda: 1.0)
     out = s.run()
     assert out.evaluated == 0 and not out.complete
+
+
+def test_both_searches_get_their_generations_before_ours_gets_more(space):
+    """run_in_budget: the baseline stops at its share, ours runs its generations, the
+    baseline goes on where it stopped (the same run as without the stop), and ours's extra
+    generations take what is left; the seeds of ours are fixed once, and the baseline's
+    frontier as it ended joins ours when the extra generations begin."""
+    now = [0.0]
+
+    class Ticking(FakeEvaluator):  # one batch takes one second
+        def evaluate(self, genomes, front=()):
+            now[0] += 1.0
+            return super().evaluate(genomes, front)
+
+    def configs():
+        return [SearchConfig("dorn", families=("exact", "dorn"), rhos=("zero",), population=12,
+                             generations=5, seed=7),
+                SearchConfig("ours", population=12, generations=5, seed=7)]
+
+    archive, ev, seeded, runs = Archive(), Ticking(), [], []
+
+    def seeds():
+        seeded.append(({r.genome for r in archive.of("ours")},
+                       [r.genome for r in archive.frontier("dorn")]))
+        return [parse_genome(g) for g in seeded[-1][1]]
+
+    outcomes = run_in_budget(space, configs(), ev, archive, 60.0, 0.1, clock=lambda: now[0],
+                             seeds=seeds,
+                             done=lambda sc, oc, again, s, share: runs.append(
+                                 (sc.name, again, oc.complete)))
+    assert runs == [("dorn", False, False), ("ours", False, True), ("dorn", True, True),
+                    ("ours", True, True)]
+    assert len(seeded) == 2  # before ours's first run, and when its extra generations begin
+    before, late = seeded[1]
+    unseen = [g for g in late if g not in before]
+    ours = {r.genome for r in archive.of("ours")}
+    assert unseen and sum(g in ours for g in unseen) == min(len(unseen), 12 // 4)
+    assert outcomes["dorn"].complete and outcomes["dorn"].generations_done == 5
+    assert outcomes["ours"].generations_done > 5 and 58.0 <= now[0] <= 61.0
+    # the baseline stopped and continued is the run it would have been in one go
+    alone = Archive()
+    Search(space, configs()[0], FakeEvaluator(), alone).run()
+    assert [r.genome for r in archive.of("dorn")] == [r.genome for r in alone.of("dorn")]
+    assert outcomes["dorn"].new == len(alone.of("dorn"))
+    # without a budget each search runs once, with its configured generations only
+    now[0] = 0.0
+    once = run_in_budget(space, configs(), Ticking(), Archive(), None, 0.1, clock=lambda: now[0])
+    assert {k: (o.complete, o.generations_done) for k, o in once.items()} == \
+        {"dorn": (True, 5), "ours": (True, 5)}

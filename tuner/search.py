@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import random
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable, Protocol, Sequence
 
 from .archive import Archive, Fitness, Record
@@ -79,7 +79,8 @@ class Search:
     def __init__(self, space: GeneSpace, config: SearchConfig, evaluator: Evaluator,
                  archive: Archive, deadline: float | None = None,
                  progress: Callable[[Progress], None] | None = None,
-                 clock: Callable[[], float] = time.monotonic, seeds: Sequence[Genome] = ()):
+                 clock: Callable[[], float] = time.monotonic, seeds: Sequence[Genome] = (),
+                 late_seeds: Callable[[], Sequence[Genome]] | None = None):
         config.check()
         self.space, self.config, self.evaluator, self.archive = space, config, evaluator, archive
         self.deadline, self.progress, self.clock = deadline, progress, clock
@@ -90,6 +91,9 @@ class Search:
         self.uniforms = self._uniforms()
         self.pool = self._pool()
         self.seeds = self._spread(list(dict.fromkeys(seeds)), config.population // 2)
+        # genomes to take in when the extra generations begin (the Dorn search's frontier as
+        # it is then: the baseline may have gone on after this search's first population)
+        self.late_seeds = late_seeds
 
     # ---- the initial population ---------------------------------------------------------------
     def _uniforms(self) -> list[Genome]:
@@ -161,6 +165,15 @@ class Search:
             g = make()
         taken.add(genome_key(g))
         return g
+
+    def _take_in(self, genomes: Sequence[Genome], elite: list[Genome],
+                 children: list[Genome]) -> list[Genome]:
+        """`children` with up to a quarter of the population replaced, from the end, by
+        those of `genomes` this search has not seen (evenly spread along them)."""
+        have = self.seen | {genome_key(g) for g in elite + children}
+        new = [g for g in dict.fromkeys(genomes) if genome_key(g) not in have]
+        new = self._spread(new, min(len(children), self.config.population // 4))
+        return children[:len(children) - len(new)] + new
 
     # ---- evaluation -----------------------------------------------------------------------------
     def _evaluate(self, genomes: list[Genome]) -> list[Fitness]:
@@ -240,6 +253,8 @@ class Search:
                 for _ in range(n_mut):
                     children.append(self._unseen(
                         lambda: self.mutate(self.tournament(population, rank)), taken))
+                if gen == c.generations and self.late_seeds is not None:
+                    children = self._take_in(self.late_seeds(), elite, children)
                 population = elite + children
                 fits = self._evaluate(population)
                 done = gen + 1
@@ -249,3 +264,46 @@ class Search:
             return Outcome(done, done >= c.generations, len(self.records()), self.new)
         self._report()
         return Outcome(done, True, len(self.records()), self.new)
+
+
+def run_in_budget(space: GeneSpace, searches: Sequence[SearchConfig], evaluator: Evaluator,
+                  archive: Archive, budget: float | None, first_share: float = 1.0, *,
+                  clock: Callable[[], float] = time.monotonic,
+                  progress: Callable[[Progress], None] | None = None,
+                  seeds: Callable[[], Sequence[Genome]] = lambda: (),
+                  done: Callable[[SearchConfig, Outcome, bool, float, float], None]
+                  | None = None) -> dict[str, Outcome]:
+    """Run `searches` (the last one is ours; a first one, the baseline, gets `first_share`
+    of the budget) so that every search gets its generations before ours gets more: each in
+    order until its deadline, then, within the `budget` (seconds from now; None: no limit),
+    the earlier ones again if they stopped at their share, then ours with extra generations
+    until the budget ends. A search run again replays its archive and goes on where it
+    stopped. `seeds()`, called once before ours first runs, is its first population's seeds
+    (fixed, so that running it again replays it); called again when ours's extra generations
+    begin, what it gives then joins the population (the baseline's frontier as it ended). `done(config, outcome, again, seconds,
+    share)` after each run. The outcomes by search name, `new` summed over the runs."""
+    start = clock()
+    last = searches[-1]
+    plan = [(sc, first_share if sc is not last else 1.0) for sc in searches]
+    if budget is not None:
+        plan += [(sc, 1.0) for sc in searches[:-1]]
+        plan.append((replace(last, extra=True), 1.0))
+    outcomes: dict[str, Outcome] = {}
+    ours_seeds: Sequence[Genome] | None = None
+    for sc, share in plan:
+        deadline = None if budget is None else start + budget * share
+        again = sc.name in outcomes
+        if again and (clock() >= deadline or (outcomes[sc.name].complete and not sc.extra)):
+            continue
+        if sc.name == last.name and ours_seeds is None:
+            ours_seeds = list(seeds())
+        t0 = clock()
+        oc = Search(space, sc, evaluator, archive, deadline, progress, clock,
+                    seeds=ours_seeds if sc.name == last.name else (),
+                    late_seeds=seeds if sc.extra and len(searches) > 1 else None).run()
+        if again:
+            oc = replace(oc, new=oc.new + outcomes[sc.name].new)
+        outcomes[sc.name] = oc
+        if done is not None:
+            done(sc, oc, again, clock() - t0, share)
+    return outcomes

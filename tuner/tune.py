@@ -2,7 +2,8 @@
 
 Steps: build the scene program and its tuning set (points, ground truth, sampled-rho
 constants); run the Dorn-only search (rules exact and dorn), then ours starting from its
-frontier, on the executor within the wall-clock budget; re-measure both tuning frontiers, the plain shader and
+frontier, on the executor within the wall-clock budget (both get their generations before
+ours gets extra ones); re-measure both tuning frontiers, the plain shader and
 supersampling with 2..32 samples on full frames at the held-out times; recompute the
 frontiers on those values; write frontier.json, the schedules, images, the plot, the
 rule-usage statistics and report.html.
@@ -45,7 +46,7 @@ from .pareto import frontier, frontier_time_at
 from .problem import Problem, TuningSet
 from .remeasure import FrameHarness, FrameSettings
 from .report import write_report
-from .search import Progress, Search, SearchConfig
+from .search import Progress, SearchConfig, run_in_budget
 
 STATE_VERSION = 1
 SS_COUNTS = (2, 4, 8, 16, 32)
@@ -194,18 +195,15 @@ def _search(config: TuneConfig, out: Path, dag, binding: Binding, key: str, stat
     for w in archive.warnings:
         ui.note("warning: " + w)
     # The Dorn-only search runs first; ours then starts from its frontier (our rules include
-    # Dorn's), so what the baseline found is where our search begins, not what it must rediscover.
+    # Dorn's), so what the baseline found is where our search begins, not what it must
+    # rediscover. Both get their generations before ours gets more (search.run_in_budget).
     budget = config.minutes * 60.0 if config.minutes is not None else None
-    # ours spends what the budget leaves after its generations on more generations
     searches = [SearchConfig("ours", population=config.population,
-                             generations=config.generations, seed=config.seed,
-                             extra=budget is not None and config.search)]
+                             generations=config.generations, seed=config.seed)]
     if config.dorn:
         searches.insert(0, SearchConfig("dorn", families=("exact", "dorn"), rhos=("zero",),
                                         population=config.population,
                                         generations=config.generations, seed=config.seed))
-    start = time.monotonic()
-    outcomes = {}
     evaluator = CEvaluator(problem, ex, timeout=config.variant_timeout,
                            memory=config.variant_memory)
     for r in archive.records:  # one program is evaluated once, across sessions too
@@ -215,31 +213,27 @@ def _search(config: TuneConfig, out: Path, dag, binding: Binding, key: str, stat
                 evaluator.model.observe(r.fitness.work, r.fitness.time * 1e-6)
     ui.note(f"searching on {executor_workers(ex)} worker(s)"
             + (f", {config.minutes:g} min budget" if budget else ""))
-    for sc in searches:
-        deadline = None
-        if not config.search:
-            deadline = time.monotonic()  # replay nothing new: the archive's frontier stands
-        elif budget is not None:
-            share = config.dorn_share if sc.name == "dorn" else 1.0
-            deadline = start + budget * share
-        seeds = [parse_genome(r.genome) for r in archive.frontier("dorn")] \
-            if sc.name == "ours" and config.dorn else []
-        t0 = time.monotonic()
-        outcomes[sc.name] = Search(problem.space, sc, evaluator, archive, deadline,
-                                   ui.progress, seeds=seeds).run()
+
+    def done(sc: SearchConfig, oc, again: bool, seconds: float, share: float) -> None:
         ui.close()
-        oc = outcomes[sc.name]
         extra = max(0, oc.generations_done - sc.generations)
-        ui.note(f"{sc.name}: {oc.generations_done} generation(s)"
-                + (f" ({sc.generations} + {extra} extra)" if extra else "")
+        ui.note(f"{sc.name}{' (continued)' if again else ''}: {oc.generations_done} "
+                "generation(s)" + (f" ({sc.generations} + {extra} extra)" if extra else "")
                 + f", {oc.evaluated} variants ({oc.new} new)"
                 + ("" if oc.complete else ", not searched (--no-search)"
-                   if not config.search else ", stopped by the time budget")
+                   if not config.search else ", stopped at its share of the budget"
+                   if share < 1.0 else ", stopped by the time budget")
                 + (f"; built and timed {evaluator.measured}, screened {evaluator.screened} "
                    "so far" if config.search else ""))
-        session["wall_seconds"][sc.name] = time.monotonic() - t0
+        session["wall_seconds"][sc.name] = session["wall_seconds"].get(sc.name, 0.0) + seconds
         session["new"][sc.name] = oc.new
         _write_json(out / "tune.json", state)
+
+    outcomes = run_in_budget(
+        problem.space, searches, evaluator, archive, budget if config.search else 0.0,
+        config.dorn_share if config.dorn else 1.0, progress=ui.progress, done=done,
+        seeds=lambda: [parse_genome(r.genome) for r in archive.frontier("dorn")]
+        if config.dorn else [])
     return outcomes, problem, archive, searches, evaluator
 
 
