@@ -17,7 +17,7 @@ import pytest
 from shd_lang.scene import Scene, compile_scene
 from shd_tuner import evaluate as tuner_evaluate
 from shd_tuner.archive import Archive
-from shd_tuner.cost import CALIBRATION, CostModel, work
+from shd_tuner.cost import CALIBRATION, FIT_MIN, MIN_SLACK, CostModel, work
 from shd_tuner.evaluate import CEvaluator
 from shd_tuner.genome import parse_genome
 from shd_tuner.pareto import frontier
@@ -64,6 +64,26 @@ def test_the_cost_model_fits_and_bounds_its_ratios():
     assert m.scale == pytest.approx(1e-9)
     assert m.predict(50) == pytest.approx(5e-8)
     assert m.slack == pytest.approx(3.0)  # the 3x outlier is a third of the ratios
+
+
+def test_the_per_op_fit_takes_over_when_it_predicts_better():
+    """Times made of per-op weights far from the cost column (sin 5x its column, add a
+    fifth): the scalar fit is off by up to 2x, the per-op fit learns the weights, is chosen
+    once it has been closer on the same variants, and its slack is the floor."""
+    import numpy as np
+    rng = np.random.default_rng(0)
+    true = {"add": 0.2e-9, "mul": 1e-9, "sin": 40e-9, "draw": 16e-9}
+    m = CostModel()
+    for i in range(FIT_MIN + 3 * CALIBRATION):
+        prof = {k: float(rng.integers(0, 50)) for k in true}
+        prof["add"] += 1.0
+        m.observe(work(prof), sum(true[k] * n for k, n in prof.items()), prof)
+        if i < FIT_MIN:
+            assert m.method == "scale"
+    assert m.method == "ops" and m.slack == pytest.approx(MIN_SLACK)
+    prof = {"add": 100.0, "sin": 3.0}
+    assert m.predict(work(prof), prof) == pytest.approx(140e-9, rel=0.02)
+    assert m.scale * work(prof) / 140e-9 > 1.3 or m.scale * work(prof) / 140e-9 < 0.77
 
 
 @pytest.mark.gcc

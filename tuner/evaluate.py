@@ -2,7 +2,7 @@
 
 Per batch, in four steps:
 1. screen, in parallel on the executor (tuner/worker.screen): lower each genome, take its
-   variant's content key and static work, and its tuning error from the interpreter (the
+   variant's content key and profile (its ops per point), and its tuning error from the interpreter (the
    reference semantics) on the tuning points; nothing is built. A schedule that cannot be
    lowered is a failure with the compiler's message. Genomes with the same program share one
    evaluation (within the batch and across the whole tune, through `known`).
@@ -32,7 +32,7 @@ from shd_backend_c import api as backend
 
 from . import worker
 from .archive import Fitness
-from .cost import CostModel
+from .cost import CostModel, work
 from .executors import executor_workers
 from .genome import Genome
 from .problem import Problem, tuning_error
@@ -71,28 +71,28 @@ class CEvaluator:
         """The genomes' fitnesses; `front`: the (time, error) points of the frontier the
         search has measured so far."""
         results: list[Fitness | str] = []
-        todo: dict[str, tuple] = {}  # program key -> (genome, work, interpreter error, nan)
+        todo: dict[str, tuple] = {}  # program key -> (genome, profile, interpreter error, nan)
         start = time.monotonic()
         interpret = self._interpret()
         for g, s in zip(genomes, self._screen(list(genomes), interpret)):
             if s[0] == "failed":
                 results.append(Fitness.failed(s[1]))
                 continue
-            _, key, work, err, nan, seconds = s
+            _, key, prof, err, nan, seconds = s
             results.append(key)
             if key not in self.known and key not in todo:
-                todo[key] = (g, work, err, nan)
+                todo[key] = (g, prof, err, nan)
                 if interpret:
                     self.interpreted += 1
                     self.interpret_seconds += seconds
         self.phases["lower and interpret"] += time.monotonic() - start
         build = {}
-        for key, (g, work, err, nan) in todo.items():
-            if self.reaches(front, work, err):
-                build[key] = (g, work)
+        for key, (g, prof, err, nan) in todo.items():
+            if self.reaches(front, prof, err):
+                build[key] = (g, prof)
             else:
-                self.known[key] = Fitness(self.model.predict(work) * 1e6, err, True, None, nan,
-                                          key, estimated=True, work=work)
+                self.known[key] = Fitness(self.model.predict(work(prof), prof) * 1e6, err, True,
+                                          None, nan, key, estimated=True, work=work(prof))
                 self.screened += 1
         self._measure(build)
         return [r if isinstance(r, Fitness) else self.known[r] for r in results]
@@ -108,16 +108,17 @@ class CEvaluator:
                 "build_seconds_per_variant": self.build_seconds / self.measured
                 if self.measured else None,
                 "cost_model": {"timed": len(m.ratios), "scale": m.scale if m.ratios else None,
-                               "slack": m.slack if m.ratios else None}}
+                               "slack": m.slack if m.ratios else None,
+                               "fit": m.method if m.ratios else None}}
 
-    def reaches(self, front: Sequence[tuple[float, float]], work: float,
+    def reaches(self, front: Sequence[tuple[float, float]], prof: dict,
                 err: float | None) -> bool:
-        """Whether a program of this work and interpreter error could join the frontier:
+        """Whether a program of this profile and interpreter error could join the frontier:
         no measured point is both at least as accurate and faster than its predicted time
         divided by the model's slack."""
         if not self.screen or err is None or not self.model.ready:
             return True
-        fastest = self.model.predict(work) / self.model.slack * 1e6
+        fastest = self.model.predict(work(prof), prof) / self.model.slack * 1e6
         return not any(t <= fastest and e <= err for t, e in front)
 
     def _interpret(self) -> bool:
@@ -161,18 +162,18 @@ class CEvaluator:
                                    self.timeout, self.memory)
         return _Then(fut, lambda value: (value, source, layout, varying, uniform))
 
-    def _measure(self, build: dict[str, tuple[Genome, float]]) -> None:
+    def _measure(self, build: dict[str, tuple[Genome, dict]]) -> None:
         p = self.problem
-        pending: dict[str, tuple] = {}  # key -> (work, future)
+        pending: dict[str, tuple] = {}  # key -> (profile, future)
         start = time.monotonic()
-        for key, (g, work) in build.items():
+        for key, (g, prof) in build.items():
             try:
-                pending[key] = (work, self._submit_build(g))
+                pending[key] = (prof, self._submit_build(g))
             except Exception as exc:  # noqa: BLE001 - a compiler bug costs one variant
                 self.known[key] = Fitness.failed(worker.lowering_failure(exc), key)
         errors: dict[str, tuple[float, int]] = {}
         programs: dict[str, tuple] = {}  # key -> (source, layout, varying, uniform)
-        for key, (work, fut) in pending.items():
+        for key, (_, fut) in pending.items():
             ok, value = _result(fut)
             if not ok:
                 self.known[key] = Fitness.failed(str(value), key)
@@ -185,14 +186,15 @@ class CEvaluator:
             self.build_seconds += wall * min(len(pending), executor_workers(self.executor))
         start = time.monotonic()
         for key, (source, layout, varying, uniform) in programs.items():  # timing, one at a time
-            work = pending[key][0]
+            prof = pending[key][0]
             fut = self.executor.submit(worker.run_timing, source, layout, varying, uniform,
                                        self.timeout, self.repeats, 1, self.memory)
             ok, value = _result(fut)
             err, nan = errors[key]
             if ok:
-                self.model.observe(work, value)
-            self.known[key] = (Fitness(value * 1e6, err, True, None, nan, key, work=work) if ok
+                self.model.observe(work(prof), value, prof)
+            self.known[key] = (Fitness(value * 1e6, err, True, None, nan, key, work=work(prof))
+                               if ok
                                else Fitness.failed(f"timing: {value}", key))
         self.measured += len(pending)
         self.phases["time"] += time.monotonic() - start

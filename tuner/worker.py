@@ -19,7 +19,7 @@ from shd_lang.diagnostics import CompileError
 from shd_lang.variant import Variant
 from shd_render.points import run
 
-from .cost import work
+from .cost import profile
 from .problem import Problem, tuning_error
 
 _LOCAL = threading.local()  # a measuring pool per thread: a pool is one pipe to one process
@@ -56,7 +56,7 @@ def lowered(problem: Problem, genome) -> tuple[Variant | None, str | None]:
 
 def screen(problem: Problem, genomes: list, interpret: bool = True) -> list[tuple]:
     """Each genome lowered and, if `interpret`, run by the interpreter on the tuning points;
-    nothing is built: ("ok", the variant's content key, its static work, its tuning error or
+    nothing is built: ("ok", the variant's content key, its profile (tuner/cost.py), its tuning error or
     None (not interpreted, or the interpreter could not run it), its non-finite count, the
     seconds the interpreter took), or ("failed", the reason)."""
     out = []
@@ -72,7 +72,7 @@ def screen(problem: Problem, genomes: list, interpret: bool = True) -> list[tupl
                 err, nan = tuning_error(values, problem.truth)
             except Exception:  # noqa: BLE001 - the compiled program decides: it is built
                 err, nan = None, 0
-        out.append(("ok", v.key, work(v.dag), err, nan, time.perf_counter() - start))
+        out.append(("ok", v.key, dict(profile(v.dag)), err, nan, time.perf_counter() - start))
     return out
 
 
