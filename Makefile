@@ -20,11 +20,13 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The demo: zigzag on the plane, where smoothing beats pattern supersampling at SS4..SS16's
-# errors and not at SS2's (results/suite/README.md); 90 s of search keeps the whole job, the
-# install included, within 3 minutes on 2 cores.
+# errors and not at SS2's (results/suite/README.md). A small search (population 24, 12
+# generations, both searches complete, then extra generations of ours) in 90 s keeps the
+# whole job, the install included, within 3 minutes on 2 cores; the paper's search is
+# population 40, 20 generations (shd tune's defaults).
 run: $(STAMP)
 	$(BIN)/shd tune examples/zigzag.shd --scene plane --size 240x160 --minutes 1.5 \
-	    -o out/tune-zigzag
+	    --population 24 --generations 12 -o out/tune-zigzag
 
 # Both cores: pytest-xdist workers share one build cache (tests/conftest.py). WORKERS=0 runs
 # in this process (for --pdb or -x); extra pytest options go in PYTEST_ARGS.
