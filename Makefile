@@ -7,26 +7,39 @@ STAMP  := $(VENV)/.installed-stamp
 
 .PHONY: run test test-all clean
 
-EXTRAS := images,test,plot,dask,repl,denoise,qmc
+EXTRAS     := images,test,plot,dask,repl,denoise,qmc
+RUN_EXTRAS := images,plot
+RUN_STAMP  := $(VENV)/.installed-run-stamp
 
 # uv downloads in parallel and compiles the bytecode on every core: 24 s from an empty cache
 # on a 2-core machine, where pip took 47 s. If uv cannot be installed, pip does the job.
-$(STAMP): pyproject.toml
-	$(PYTHON) -m venv --without-pip $(VENV)
+# $(call install,EXTRAS): shd and those extras into the virtual environment.
+define install
+	test -x $(BIN)/python || $(PYTHON) -m venv --without-pip $(VENV)
 	if $(PYTHON) -m pip --python $(BIN)/python install --quiet --disable-pip-version-check uv; \
-	then $(BIN)/uv pip install --quiet --python $(BIN)/python --compile-bytecode -e '.[$(EXTRAS)]'; \
+	then $(BIN)/uv pip install --quiet --python $(BIN)/python --compile-bytecode -e '.[$(1)]'; \
 	else $(BIN)/python -m ensurepip --default-pip >/dev/null && \
-	     $(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[$(EXTRAS)]'; fi
-	touch $(STAMP)
+	     $(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[$(1)]'; fi
+endef
+
+# Everything, for the tests; the main job needs only what `shd tune` uses (images, plot), so
+# a fresh `make run` does not wait for the test tools, Dask, OpenCV and the REPL.
+$(STAMP): pyproject.toml
+	$(call install,$(EXTRAS))
+	touch $(STAMP) $(RUN_STAMP)
+
+$(RUN_STAMP): pyproject.toml
+	$(call install,$(RUN_EXTRAS))
+	touch $(RUN_STAMP)
 
 # The demo: zigzag on the plane, where smoothing beats pattern supersampling at SS4..SS16's
-# errors and not at SS2's (results/suite/README.md). A small search (population 24, 12
-# generations, both searches complete, then extra generations of ours) in 90 s keeps the
+# errors and not at SS2's (results/suite/README.md). A small search (population 24, 10
+# generations, both searches complete, then extra generations of ours) in 75 s keeps the
 # whole job, the install included, within 3 minutes on 2 cores; the paper's search is
 # population 40, 20 generations (shd tune's defaults).
-run: $(STAMP)
-	$(BIN)/shd tune examples/zigzag.shd --scene plane --size 240x160 --minutes 1.5 \
-	    --population 24 --generations 12 -o out/tune-zigzag
+run: $(RUN_STAMP)
+	$(BIN)/shd tune examples/zigzag.shd --scene plane --size 240x160 --minutes 1.25 \
+	    --population 24 --generations 10 -o out/tune-zigzag
 
 # Both cores: pytest-xdist workers share one build cache (tests/conftest.py). WORKERS=0 runs
 # in this process (for --pdb or -x); extra pytest options go in PYTEST_ARGS.
