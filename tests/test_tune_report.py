@@ -121,6 +121,15 @@ def test_report_failures_none_and_missing_images(tmp_path):
     assert hl["Ours*"][1:6] == ["none", "—", "—", "—", "—"]
 
 
+def test_the_search_table_says_how_far_each_search_got(tmp_path):
+    (tmp_path / "frontier.json").write_text(json.dumps(fake_frontier()))
+    _, page = parse(write_report(tmp_path))
+    rows = {r[0]: r[1:4] for r in page.table("search")[1:]}
+    assert rows["ours (all rules)"] == ["40", "23 (20 + 3 extra)", "800"]
+    assert rows["Dorn et al. 2015 {exact, dorn}"] == ["40", "4 of 20, stopped by the budget",
+                                                      "160"]
+
+
 def test_report_long_genome_is_folded_not_dropped(tmp_path):
     data = fake_frontier()
     genome = " ".join(f"{i}:gaussian/zero" for i in range(400)) + " END"

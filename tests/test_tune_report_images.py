@@ -119,7 +119,8 @@ def test_report_contents(result_dir):
     assert "480 × 320" in text and "abc1234" in text and "-std=c11 -O2" in text
     assert data["command"] in text
     search = {r[0]: r for r in page.table("search")[1:]}
-    assert search["ours (all rules)"][1:] == ["800", "640", "3", "20", "8 min 32 s", "93.7"]
+    assert search["ours (all rules)"][1:] == ["40", "23 (20 + 3 extra)", "800", "640", "3",
+                                              "8 min 32 s", "93.7"]
 
     # failures: the search failures and the failed re-measurement
     failures = page.table("failures")[1:]

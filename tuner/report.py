@@ -312,22 +312,33 @@ def header_section(data: dict) -> str:
     return "<h2>Setting</h2>\n" + _kv_table(rows) + "\n" + search_table(data)
 
 
+def generations_cell(s: dict) -> str:
+    """'10 of 10', '12 (10 + 2 extra)' or '4 of 10, stopped by the budget'."""
+    done, want = _num(s.get("generations")), _num(s.get("configured_generations"))
+    if done is None or want is None:
+        return fmt_int(s.get("generations"))
+    if done > want:
+        return f"{fmt_int(done)} ({fmt_int(want)} + {fmt_int(done - want)} extra)"
+    return f"{fmt_int(done)} of {fmt_int(want)}" + ("" if s.get("complete") else
+                                                    ", stopped by the budget")
+
+
 def search_table(data: dict) -> str:
     search = data.get("search") or {}
-    head = ("<tr><th>search</th><th>variants evaluated</th><th>unique C programs</th>"
-            "<th>failures</th><th>generations</th><th>wall time</th><th>variants / minute</th>"
-            "</tr>")
+    head = ("<tr><th>search</th><th>population</th><th>generations</th>"
+            "<th>variants evaluated</th><th>unique C programs</th><th>failures</th>"
+            "<th>wall time</th><th>variants / minute</th></tr>")
     body = []
     for key, name in (("ours", "ours (all rules)"), ("dorn", "Dorn et al. 2015 {exact, dorn}")):
         s = search.get(key)
         if s is None:
-            body.append(f"<tr><th>{esc(name)}</th>" + f"<td>{DASH}</td>" * 6 + "</tr>")
+            body.append(f"<tr><th>{esc(name)}</th>" + f"<td>{DASH}</td>" * 7 + "</tr>")
             continue
         evaluated, wall = _num(s.get("evaluated")), _num(s.get("wall_seconds"))
         rate = evaluated / (wall / 60.0) if evaluated is not None and wall else None
-        cells = [fmt_int(s.get("evaluated")), fmt_int(s.get("unique")),
-                 fmt_int(s.get("failures")), fmt_int(s.get("generations")),
-                 fmt_duration(s.get("wall_seconds")), fmt(rate, 1)]
+        cells = [fmt_int(s.get("population")), generations_cell(s),
+                 fmt_int(s.get("evaluated")), fmt_int(s.get("unique")),
+                 fmt_int(s.get("failures")), fmt_duration(s.get("wall_seconds")), fmt(rate, 1)]
         body.append(f"<tr><th>{esc(name)}</th>" + "".join(f"<td>{c}</td>" for c in cells)
                     + "</tr>")
     return ('<table class="search"><caption>search</caption><thead>' + head

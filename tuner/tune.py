@@ -167,7 +167,7 @@ def tune(config: TuneConfig, out: Path, ui: UI = QuietUI()) -> dict:
         ui.note("re-measuring the frontiers and the baselines on full frames")
         result = _remeasure(config, out, problem, archive, searches, ui)
         result["crops"] = _crops(out, result)
-        result["search"] = _search_stats(state, archive, outcomes)
+        result["search"] = _search_stats(state, archive, outcomes, searches)
         result["evaluation"] = evaluator.stats()
         result["version"] = STATE_VERSION
         result["command"] = config.command
@@ -246,8 +246,10 @@ def _crops(out: Path, result: dict) -> dict | None:
     return write_crops(out, truth, {"plain": result["plain"], "ours_star": star, "ss_star": ss})
 
 
-def _search_stats(state: dict, archive: Archive, outcomes: dict) -> dict:
+def _search_stats(state: dict, archive: Archive, outcomes: dict,
+                  searches: list[SearchConfig]) -> dict:
     stats = {}
+    configs = {sc.name: sc for sc in searches}
     for name, oc in outcomes.items():
         recs = archive.of(name)
         wall = sum(s["wall_seconds"].get(name, 0.0) for s in state["sessions"])
@@ -259,6 +261,8 @@ def _search_stats(state: dict, archive: Archive, outcomes: dict) -> dict:
                        "estimated": sum(1 for r in recs if r.fitness.estimated),
                        "failures": sum(1 for r in recs if not r.fitness.ok),
                        "generations": oc.generations_done, "complete": oc.complete,
+                       "population": configs[name].population,
+                       "configured_generations": configs[name].generations,
                        "wall_seconds": wall,
                        "per_minute": new / (wall / 60.0) if wall > 0 else None}
     return stats
