@@ -76,7 +76,7 @@ def test_the_evaluator_survives_every_kind_of_bad_variant():
 
     class Faulty(CEvaluator):
         def _screen(self, genomes, interpret):  # each fault its own program, all built
-            return [("ok", f"fault-{g[0]}", 1.0, None, 0, 0.0) for g in genomes]
+            return [("ok", f"fault-{g[0]}", {"add": 1.0}, None, 0, 0.0) for g in genomes]
 
         def program(self, genome):
             v = self.problem.variant(genome[1:])
