@@ -77,12 +77,12 @@ def test_the_per_op_fit_takes_over_when_it_predicts_better():
     for i in range(FIT_MIN + 3 * CALIBRATION):
         prof = {k: float(rng.integers(0, 50)) for k in true}
         prof["add"] += 1.0
-        m.observe(work(prof), sum(true[k] * n for k, n in prof.items()), prof)
+        m.observe(prof, sum(true[k] * n for k, n in prof.items()))
         if i < FIT_MIN:
             assert m.method == "scale"
     assert m.method == "ops" and m.slack == pytest.approx(MIN_SLACK)
     prof = {"add": 100.0, "sin": 3.0}
-    assert m.predict(work(prof), prof) == pytest.approx(140e-9, rel=0.02)
+    assert m.predict(prof) == pytest.approx(140e-9, rel=0.02)
     assert m.scale * work(prof) / 140e-9 > 1.3 or m.scale * work(prof) / 140e-9 < 0.77
 
 

@@ -73,8 +73,11 @@ class CostModel:
     online: dict[str, list[float]] = field(default_factory=lambda: {"scale": [], "ops": []})
     _weights: dict[str, float] | None = None  # the per-op fit, None until (re)fitted
 
-    def observe(self, work_units: float, seconds: float,
-                prof: Mapping[str, float] | None = None) -> None:
+    def observe(self, cost: float | Mapping[str, float], seconds: float) -> None:
+        """A timed variant, given by its profile, or by its work alone (a variant from the
+        archive, whose profile was not kept: it calibrates the scale fit only)."""
+        prof = cost if isinstance(cost, Mapping) else None
+        work_units = work(prof) if prof is not None else float(cost)
         if not (seconds > 0 and work_units > 0):
             return
         if prof is not None:
@@ -109,10 +112,13 @@ class CostModel:
         r = np.asarray(self.ratios) / self.scale  # in-sample: one number fitted to many
         return _spread(list(r))
 
-    def predict(self, work_units: float, prof: Mapping[str, float] | None = None) -> float:
-        if prof is not None and self.method == "ops":
-            return self._weigh(self._fit(), prof)
-        return self.scale * work_units
+    def predict(self, cost: float | Mapping[str, float]) -> float:
+        """Seconds per point of a variant given by its profile (or by its work alone)."""
+        if isinstance(cost, Mapping):
+            if self.method == "ops":
+                return self._weigh(self._fit(), cost)
+            cost = work(cost)
+        return self.scale * cost
 
     def _weigh(self, weights: dict[str, float], prof: Mapping[str, float]) -> float:
         s = self.scale

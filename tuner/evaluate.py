@@ -2,8 +2,8 @@
 
 Per batch, in four steps:
 1. screen, in parallel on the executor (tuner/worker.screen): lower each genome, take its
-   variant's content key and profile (its ops per point), and its tuning error from the interpreter (the
-   reference semantics) on the tuning points; nothing is built. A schedule that cannot be
+   variant's content key and profile (its ops per point), and its tuning error from the
+   interpreter (the reference semantics) on the tuning points; nothing is built. A schedule that cannot be
    lowered is a failure with the compiler's message. Genomes with the same program share one
    evaluation (within the batch and across the whole tune, through `known`).
 2. decide which programs to build: all of them until the cost model (tuner/cost.py) has
@@ -88,11 +88,12 @@ class CEvaluator:
         self.phases["lower and interpret"] += time.monotonic() - start
         build = {}
         for key, (g, prof, err, nan) in todo.items():
-            if self.reaches(front, prof, err):
+            predicted = self.model.predict(prof) if self.model.ready else None
+            if self.reaches(front, predicted, err):
                 build[key] = (g, prof)
             else:
-                self.known[key] = Fitness(self.model.predict(work(prof), prof) * 1e6, err, True,
-                                          None, nan, key, estimated=True, work=work(prof))
+                self.known[key] = Fitness(predicted * 1e6, err, True, None, nan, key,
+                                          estimated=True, work=work(prof))
                 self.screened += 1
         self._measure(build)
         return [r if isinstance(r, Fitness) else self.known[r] for r in results]
@@ -111,14 +112,15 @@ class CEvaluator:
                                "slack": m.slack if m.ratios else None,
                                "fit": m.method if m.ratios else None}}
 
-    def reaches(self, front: Sequence[tuple[float, float]], prof: dict,
+    def reaches(self, front: Sequence[tuple[float, float]], predicted: float | None,
                 err: float | None) -> bool:
-        """Whether a program of this profile and interpreter error could join the frontier:
-        no measured point is both at least as accurate and faster than its predicted time
-        divided by the model's slack."""
-        if not self.screen or err is None or not self.model.ready:
+        """Whether a program of this predicted time (seconds per point; None before the
+        model is calibrated) and interpreter error could join the frontier: no measured
+        point is both at least as accurate and faster than its predicted time divided by the
+        model's slack."""
+        if not self.screen or err is None or predicted is None:
             return True
-        fastest = self.model.predict(work(prof), prof) / self.model.slack * 1e6
+        fastest = predicted / self.model.slack * 1e6
         return not any(t <= fastest and e <= err for t, e in front)
 
     def _interpret(self) -> bool:
@@ -192,10 +194,9 @@ class CEvaluator:
             ok, value = _result(fut)
             err, nan = errors[key]
             if ok:
-                self.model.observe(work(prof), value, prof)
+                self.model.observe(prof, value)
             self.known[key] = (Fitness(value * 1e6, err, True, None, nan, key, work=work(prof))
-                               if ok
-                               else Fitness.failed(f"timing: {value}", key))
+                               if ok else Fitness.failed(f"timing: {value}", key))
         self.measured += len(pending)
         self.phases["time"] += time.monotonic() - start
 

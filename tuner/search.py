@@ -280,8 +280,9 @@ def run_in_budget(space: GeneSpace, searches: Sequence[SearchConfig], evaluator:
     until the budget ends. A search run again replays its archive and goes on where it
     stopped. `seeds()`, called once before ours first runs, is its first population's seeds
     (fixed, so that running it again replays it); called again when ours's extra generations
-    begin, what it gives then joins the population (the baseline's frontier as it ended). `done(config, outcome, again, seconds,
-    share)` after each run. The outcomes by search name, `new` summed over the runs."""
+    begin, what it gives then joins the population (the baseline's frontier as it ended).
+    `done(config, outcome, again, seconds, share)` after each run. The outcomes by search
+    name, `new` summed over the runs."""
     start = clock()
     last = searches[-1]
     plan = [(sc, first_share if sc is not last else 1.0) for sc in searches]

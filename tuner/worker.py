@@ -56,9 +56,9 @@ def lowered(problem: Problem, genome) -> tuple[Variant | None, str | None]:
 
 def screen(problem: Problem, genomes: list, interpret: bool = True) -> list[tuple]:
     """Each genome lowered and, if `interpret`, run by the interpreter on the tuning points;
-    nothing is built: ("ok", the variant's content key, its profile (tuner/cost.py), its tuning error or
-    None (not interpreted, or the interpreter could not run it), its non-finite count, the
-    seconds the interpreter took), or ("failed", the reason)."""
+    nothing is built: ("ok", the variant's content key, its profile (tuner/cost.py), its
+    tuning error or None (not interpreted, or the interpreter could not run it), its
+    non-finite count, the seconds the interpreter took), or ("failed", the reason)."""
     out = []
     for g in genomes:
         v, reason = lowered(problem, g)
