@@ -4,8 +4,8 @@
 
 The plain shader, SS8 and the all-gaussian variant on the plane at 480x320, each built with
 three OpenMP schedules of the point loop (static halves; static chunks of 64; dynamic chunks
-of 256), all timed side by side in one job (a warm-up, then 7 interleaved rounds) on 1 and 2
-threads. --busy runs a busy loop on one core meanwhile, as another job on the machine would.
+of 256), all timed side by side in one job (7 interleaved rounds, each timed run right after an
+untimed one) on 1 and 2 threads. --busy runs a busy loop on one core meanwhile, as another job on the machine would.
 """
 import argparse
 import subprocess
@@ -33,7 +33,8 @@ def main() -> int:
     dag, binding = compile_scene(a.shader, Scene("plane", "none"))
     frame = Frame(480, 320, 0.4, 1)
     ss8 = Choice.supersample(8)
-    vs = {"plain": variant(dag, binding), "SS8": variant(dag, binding, ss8, variant_seed(ss8, frame)),
+    vs = {"plain": variant(dag, binding),
+          "SS8": variant(dag, binding, ss8, variant_seed(ss8, frame)),
           "gaussian": variant(dag, binding, Choice.smooth(Schedule.uniform("gaussian")))}
     entries, names = [], []
     for name, v in vs.items():

@@ -3,8 +3,8 @@
 Per batch, in four steps:
 1. screen, in parallel on the executor (tuner/worker.screen): lower each genome, take its
    variant's content key and profile (its ops per point), and its tuning error from the
-   interpreter (the reference semantics) on the tuning points; nothing is built. A schedule that cannot be
-   lowered is a failure with the compiler's message. Genomes with the same program share one
+   interpreter (the reference semantics) on the tuning points; nothing is built. A schedule
+   that cannot be lowered is a failure with the compiler's message. Genomes with the same program share one
    evaluation (within the batch and across the whole tune, through `known`).
 2. decide which programs to build: all of them until the cost model (tuner/cost.py) has
    seen CALIBRATION timed variants; after that only those that could reach the search's
