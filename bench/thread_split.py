@@ -4,8 +4,9 @@
 
 The plain shader, SS8 and the all-gaussian variant on the plane at 480x320, each built with
 three OpenMP schedules of the point loop (static halves; static chunks of 64; dynamic chunks
-of 256), all timed side by side in one job (7 interleaved rounds, each timed run right after an
-untimed one) on 1 and 2 threads. --busy runs a busy loop on one core meanwhile, as another job on the machine would.
+of 256), all timed side by side in one job (7 interleaved rounds, each timed run right after
+an untimed one) on 1 and 2 threads. --busy runs a busy loop on one core meanwhile, as another
+job on the machine would.
 """
 import argparse
 import subprocess
