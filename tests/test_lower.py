@@ -117,6 +117,37 @@ def test_no_random_input_means_the_plain_program():
     assert got[0] == evaluate(dag, {"x": 0.3, "t": 0.2})[0, 0] and got[1] == 0.0
 
 
+@pytest.mark.parametrize("shader,parallax", [("checkerboard", "none"), ("bricks", "bumps"),
+                                             ("fire", "ripples"), ("zigzag", "none")])
+def test_an_all_exact_schedule_lowers_to_the_plain_program(shader, parallax):
+    """exact over plain values is the plain program's node: no guard, variance or fallback
+    survives into a means-only variant, so it has the plain node count and the same C."""
+    from pathlib import Path
+
+    from shd_backend_c import api as backend
+    from shd_lang.scene import Scene, compile_scene
+    from shd_lang.variant import Choice, variant
+
+    path = Path(__file__).resolve().parent.parent / "examples" / f"{shader}.shd"
+    dag, binding = compile_scene(str(path), Scene("plane", parallax))
+    plain, exact = variant(dag, binding), variant(dag, binding, Choice.smooth("exact"))
+    assert len(exact.dag.nodes) == len(plain.dag.nodes)
+    assert backend.source(exact) == backend.source(plain)
+
+
+def test_exact_keeps_its_secant_fallback_over_a_smoothed_argument():
+    """0 / X at a mean of 0 is NaN in the plain program, and so under exact over the plain X;
+    over a smoothed denominator (gaussian sin, whose mean at 0 is exactly 0) exact's mean takes
+    the secant fallback and is the principal value 0."""
+    src = "float main(float x, float u) { return u / sin(x); }\n"
+    dag = compile_source(src)
+    plain_x, _, _ = smooth(src, "exact", {"x": 1e-8}, x=0.0, u=0.0)
+    assert np.isnan(plain_x[0])
+    sched = Schedule.uniform("exact").with_choice(node_of(dag, "sin"), RuleChoice.parse("gaussian"))
+    m, v, _ = smooth(src, sched, {"x": 0.1}, x=0.0, u=0.0)
+    assert m[0] == 0.0 and np.isfinite(v[0])
+
+
 def test_var_x_minus_x_is_zero_and_x_plus_x_is_four_v():
     _, var, _ = smooth("float main(float x) { return x - x; }", "gaussian", {"x": 0.5}, x=1.0)
     assert var[0] == 0.0

@@ -70,7 +70,7 @@ def exact(ctx: NodeCtx) -> Stat:
     partials = [row.d(i, means, out) if ctx.args[i].random else 0.0 for i in range(len(means))]
     var = delta_variance(ctx, partials)
     if ctx.node.op in SINGULAR:
-        return secant_fallback(ctx, means, out, var)
+        return secant_fallback(ctx, means, out, var, mean_too=not ctx.plain_args())
     return Stat(out, var)
 
 
@@ -86,7 +86,7 @@ def _finite(x: F) -> F:
     return x.ap("abs") < math.inf
 
 
-def secant_fallback(ctx: NodeCtx, means: list, out: F, var: F) -> Stat:
+def secant_fallback(ctx: NodeCtx, means: list, out: F, var: F, mean_too: bool = True) -> Stat:
     """The graceful degradation of the delta method at a singular point (docs/smoothing.md#exact has
     no answer there). Mean: where f(mu) is NaN, the average of f(mu + sigma) and f(mu - sigma)
     (all random arguments moved together), or the one of them that is finite, or 0 for
@@ -95,7 +95,12 @@ def secant_fallback(ctx: NodeCtx, means: list, out: F, var: F) -> Stat:
     (f(.. mu_i + sigma_i ..) - f(.. mu_i - sigma_i ..)) / 2, one-sided from the value at the
     mean where one side is not finite; kept as it is where the secant is not finite either
     (an infinite variance past the double range stays infinite). Real branches only, so the
-    C backend computes the fallback only where it is used."""
+    C backend computes the fallback only where it is used.
+
+    With `mean_too` False (every argument is the plain program's own value) the mean is the
+    plain op at the point, NaN where the plain shader is NaN: an `exact` node over plain values
+    is the plain program's node and reads no variance, so an all-exact schedule lowers to the
+    plain program. The variance's fallback stays (it exists only where a rule reads it)."""
     op = ctx.node.op
     args = ctx.args
     rnd = [i for i, s in enumerate(args) if s.random]
@@ -134,7 +139,7 @@ def secant_fallback(ctx: NodeCtx, means: list, out: F, var: F) -> Stat:
         joint = 0.5 * (plus - minus)
         var_fb = where(_finite(var_fb), var_fb, joint * joint)
     # the fallback only inside the branches that use it (lazy in C)
-    return Stat(where(out.ap("ne", out), mean_fb, out),
+    return Stat(where(out.ap("ne", out), mean_fb, out) if mean_too else out,
                 where(_finite(var), var, where(_finite(var_fb), fmax(var_fb, 0.0), var)))
 
 
@@ -146,6 +151,18 @@ def exact_bool(ctx: NodeCtx) -> Stat:
     method."""
     m = [s.mean for s in ctx.args]
     op = ctx.node.op
+    if op == "select" and ctx.plain_arg(0):
+        # The condition is the plain program's bool, 0 or 1 at every point: the blend is the
+        # plain select, and so is its variance (the condition's own delta variance is 0).
+        sides = [ctx.lower.stats[a] for a in ctx.node.args[1:]]
+        cond = ctx.lower.stats[ctx.node.args[0]].mean
+        mean = where(cond, sides[0].mean, sides[1].mean)
+        if not (sides[0].random or sides[1].random):
+            return Stat(mean, ctx.const(0.0))
+        return Stat(mean, where(cond, sides[0].var if sides[0].random else 0.0,
+                                sides[1].var if sides[1].random else 0.0))
+    if op != "select" and ctx.plain_args():  # and, or, not of plain bools: the plain op
+        return Stat(F(ctx.b, ctx.nid), ctx.const(0.0))
     if op == "select":
         cond, then, other = m
         blend = other + cond * (then - other)

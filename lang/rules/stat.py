@@ -57,6 +57,16 @@ class NodeCtx:
         s = self.args[i]
         return s.mean.value if (s.var is None and s.mean.is_const) else None
 
+    def plain_arg(self, i: int) -> bool:
+        """Whether argument i's mean is the plain program's value of that argument (its own
+        node: a random input, or exact nodes over them), so an op over plain arguments can be
+        the plain program's node."""
+        a = self.node.args[i]
+        return self.lower.stats[a].mean.id == a
+
+    def plain_args(self) -> bool:
+        return all(self.plain_arg(i) for i in range(len(self.node.args)))
+
     def cov(self, i: int, j: int) -> F | float:
         """Cov(arg i, arg j) under the choice's `rho` parameter (zero, affine or sampled)."""
         return self.lower.covariance(self, i, j, self.param("rho", "zero"))

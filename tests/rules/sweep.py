@@ -249,10 +249,13 @@ def _agree(a: float, b: float, mc: bool, scale: float, ulp_floor: float = 0.0) -
 
 def classify(sig: H.Sig, rule: str, cases: list[dict], truths: list, interp: np.ndarray,
              c_out: np.ndarray | None, const: np.ndarray | None, tally: Tally,
-             findings: list[Finding]) -> None:
+             findings: list[Finding], plain: np.ndarray | None = None) -> None:
     """interp, c_out, const: (2, n) arrays (mean, var) for the points (const rows NaN where the
-    constant-sigma form does not apply)."""
+    constant-sigma form does not apply). plain: the unsmoothed program at the means; `exact`
+    over plain values is the plain program's node, so its mean is NaN exactly where the plain
+    shader's is (0/0 at a point), and that NaN is not counted against it."""
     mc = rule.startswith("mc")
+    exact = rule == "exact" or rule.startswith("exact:")
     for i, c in enumerate(cases):
         t = truths[i]
         tally.tried += 1
@@ -266,7 +269,11 @@ def classify(sig: H.Sig, rule: str, cases: list[dict], truths: list, interp: np.
         tv = None if t is None else (t.E, t.Var)
         m, v = float(interp[0, i]), float(interp[1, i])
 
+        plain_nan = exact and plain is not None and math.isnan(plain[i])
+
         def bad(mm, vv):
+            if plain_nan and math.isnan(mm):
+                return False
             return (fe and not _finite(mm)) or (fv and not _finite(vv))
         if bad(m, v):
             tally.nan_interp += 1
@@ -322,6 +329,7 @@ class SigResult:
     const: dict  # rule -> (3, n): mean, var, and a row that is NaN where not applicable
     dag: Dag | None  # the merged run-time DAG (for C)
     errors: dict  # rule -> lowering error message
+    plain: np.ndarray | None = None  # the unsmoothed program at the means, (n,)
 
 
 def const_groups(cases: list[dict]) -> dict[tuple, list[int]]:
@@ -373,7 +381,8 @@ def run_sig(sig: H.Sig, cache: TruthCache, rules: list[str] | None = None,
                 o = evaluate(dag, pts)
                 arr[0, idx], arr[1, idx], arr[2, idx] = o[0], o[1], 0.0
             const[r] = arr
-    return SigResult(sig, used, cases, truths, interp, const, merged, errors)
+    plain = evaluate(program_dag(sig.program()), inputs)[0]
+    return SigResult(sig, used, cases, truths, interp, const, merged, errors, plain)
 
 
 def tally_sig(res: SigResult, c_outs: np.ndarray | None, tallies: dict, findings: list) -> None:
@@ -386,7 +395,7 @@ def tally_sig(res: SigResult, c_outs: np.ndarray | None, tallies: dict, findings
         t = tallies.setdefault((op, r), Tally())
         c_part = None if c_outs is None else c_outs[2 * k: 2 * k + 2]
         classify(res.sig, r, res.cases, res.truths, res.interp[r], c_part, res.const.get(r),
-                 t, findings)
+                 t, findings, res.plain)
 
 
 # ---- C in batches ----------------------------------------------------------------------------------

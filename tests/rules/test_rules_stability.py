@@ -134,9 +134,9 @@ def one(expr: str, rule: str, **case) -> tuple[float, float]:
     # the delta method with sigma = 0 at run time: an infinite partial times 0 is 0
     ("exp(X)", "exact", dict(xm=710.0, xs=0.0), (math.inf, 0.0)),
     ("sqrt(X)", "exact", dict(xm=0.0, xs=0.0), (0.0, 0.0)),
-    # 0 / X is 0; the secant fallback of exact at 0 / 0
+    # 0 / X is 0 (exact over the plain X is the plain 0 / 0, NaN like the plain shader; its
+    # secant fallback over a smoothed X is in tests/test_lower.py)
     ("(u / X)", "gaussian", dict(xm=0.0, xs=1e-8), (0.0, 0.0)),
-    ("(u / X)", "exact", dict(xm=0.0, xs=1e-8), (0.0, 0.0)),
     # Clark's max far from the kink, and clamp far outside its bounds
     ("max(X, u)", "gaussian", dict(xm=-1e300, xs=1e-8), (0.0, 0.0)),
     ("clamp(X, u, w)", "gaussian", dict(xm=1e300, xs=1e-6, w=1.0), (1.0, 0.0)),
