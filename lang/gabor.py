@@ -113,3 +113,28 @@ def gabor_filtered(mu_u, mu_v, var_u, var_v) -> np.ndarray:
             wave = np.cos(SIGMA_G2 / ex * kx * dx + SIGMA_G2 / ey * ky * dy)
             total += np.where(mask, w * scale * damp * env * wave, 0.0)
     return total * NORM
+
+
+_BOUND: list[float] = []
+
+
+def bound() -> float:
+    """A bound on |gabor| (and on its filtered version, an average of the same impulses): each
+    impulse adds at most K |w| <= K, and a point sees the impulses of its 3x3 cells, so NORM K
+    times the largest 3x3 sum of impulse counts over the period (computed once, ~0.1 s)."""
+    if not _BOUND:
+        sy, sx = np.meshgrid(np.arange(PERIOD), np.arange(PERIOD), indexing="ij")
+        state = (sy * PERIOD + sx).astype(np.uint64).ravel()
+        state, tau = _next(state)
+        count = np.zeros(state.shape, dtype=np.int64)
+        active = tau > EXP_NEG_MEAN
+        while active.any():
+            count += active
+            new, draw = _next(state)
+            state = np.where(active, new, state)
+            tau = np.where(active, tau * draw, tau)
+            active = active & (tau > EXP_NEG_MEAN)
+        grid = count.reshape(PERIOD, PERIOD)
+        around = sum(np.roll(np.roll(grid, di, 0), dj, 1) for di in (-1, 0, 1) for dj in (-1, 0, 1))
+        _BOUND.append(float(NORM * K * around.max()) * (1.0 + 1e-12))
+    return _BOUND[0]

@@ -27,6 +27,7 @@ from shd_lang.frag import where
 from shd_lang.interp import evaluate
 from shd_lang.rules import registry
 from shd_lang.binding import Binding
+from shd_lang.rules.lower import Lowerer
 from shd_lang.rules.stat import Stat
 from shd_tuner import evaluate as tuner_evaluate
 from shd_tuner.evaluate import CEvaluator
@@ -89,6 +90,9 @@ def broken(request, monkeypatch):
 
     monkeypatch.setitem(registry.RULES, ("fract", "gaussian"),
                         registry.RuleDef(rdef.name, rdef.op, rule, rdef.doc, rdef.params, rdef.guarded))
+    # lower() projects a rule's mean onto its node's range ([0, 1] for fract), which would
+    # turn the inf into 1: what is under test is that the tuner sees what a rule produces
+    monkeypatch.setattr(Lowerer, "_in_range", lambda self, nid, st: st)
     return name
 
 

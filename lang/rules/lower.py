@@ -22,8 +22,9 @@ from .. import patterns
 from ..binding import checked_sigmas, random_nodes
 from ..dag import Dag, DagBuilder, Node, NodeId
 from ..diagnostics import CompileError, Diagnostic, InternalError, Note
-from ..frag import F, add, fmax, mul, sqrt, where
+from ..frag import F, add, fmax, fmin, mul, sqrt, where
 from ..passes.ad import gradients
+from ..passes.ranges import ranges
 from . import registry
 from .mc import build_region, mc_groups
 from .sampled import estimate_correlations
@@ -75,6 +76,7 @@ class Lowerer:
         self._grads: dict[NodeId, tuple] = {}
         self._rho_cache: dict[tuple, float] | None = None
         self.regions: dict[str, Dag] = {}  # mc group bodies by region key
+        self.ranges = ranges(dag)  # every node's static interval (lang/passes/ranges.py)
 
     # ---- choosing a rule -------------------------------------------------------------------
     def resolve(self, nid: NodeId, node: Node) -> tuple[RuleChoice, registry.RuleDef | None]:
@@ -268,7 +270,7 @@ class Lowerer:
     def _apply(self, nid: NodeId, node: Node, choice: RuleChoice, rdef) -> Stat:
         args = [self._as_float(self.stats[a]) for a in node.args]
         ctx = NodeCtx(self, nid, node, args, choice)
-        out: Stat = rdef.fn(ctx)
+        out: Stat = self._in_range(nid, rdef.fn(ctx))
         if not rdef.guarded:
             return out
         var = fmax(out.v if isinstance(out.v, F) else F(self.b, self.b.const(out.v)), 0.0)
@@ -282,6 +284,26 @@ class Lowerer:
             plain = where(plain, 1.0, 0.0)
         return Stat(where(small, plain, out.mean), where(small, 0.0, var))
 
+
+    def _in_range(self, nid: NodeId, st: Stat) -> Stat:
+        """The node's true smoothed value is an average of values in its static range [lo, hi],
+        so it lies there, and its variance is at most (hi - lo)^2 / 4: a rule's moments are
+        projected onto those bounds (which can only bring them nearer the truth). A plain value
+        is in range already; a NaN mean stays NaN (max and min keep their first operand)."""
+        lo, hi = self.ranges[nid]
+        if (lo == -math.inf and hi == math.inf) or self.b.node(st.mean.id).kind == "b":
+            return st
+        mean = st.mean
+        if st.mean.id != nid:
+            if lo > -math.inf:
+                mean = fmax(mean, lo)
+            if hi < math.inf:
+                mean = fmin(mean, hi)
+        var = st.var
+        if var is not None and lo > -math.inf and hi < math.inf:
+            half = 0.5 * (hi - lo)
+            var = fmin(var, half * half)
+        return Stat(mean, var)
 
     def _as_float(self, s: Stat) -> Stat:
         """Rules see bools as floats: 0/1, or a probability once smoothed."""

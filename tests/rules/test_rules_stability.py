@@ -18,6 +18,7 @@ import pytest
 import hardcases as H
 import sweep as S
 from shd_lang.rules import registry
+from shd_lang.rules.lower import Lowerer
 
 HARD_SIGMAS = (0.0, 1e-8, 1.0, 1e4)
 PER_SIG_1D, PER_SIG_2D = 40, 12
@@ -100,6 +101,9 @@ def broken_fract_rule(monkeypatch):
 
     monkeypatch.setitem(registry.RULES, ("fract", "gaussian"),
                         registry.RuleDef(rdef.name, rdef.op, broken, rdef.doc, rdef.params, rdef.guarded))
+    # the range projection would pull the broken mean back into [0, 1]: the check under test
+    # is the sweep's, so the rule's own value must reach it
+    monkeypatch.setattr(Lowerer, "_in_range", lambda self, nid, st: st)
     S._DAGS.clear()
     yield
     S._DAGS.clear()

@@ -1,0 +1,115 @@
+"""Every uniform rule on every benchmark combination: NaN, the largest pixel against the ground
+truth's largest, and the RMSE against the truth beside the plain shader's.
+
+    .venv/bin/python bench/uniform_rules.py -o results/uniform_rules
+
+For each of the 63 combinations (7 shaders x plane, sphere, saddle x none, ripples, bumps) at
+`--size` (default 120x80), t = 0, path 1: the ground truth (two estimates of `--samples`
+pattern draws each) and the frame under `--rule X` for X in exact, dorn, gaussian, box, tent,
+truncated and mc:8 (the C backend). Reports per combination and rule: NaN pixels, the largest
+value over the truth's largest value in that frame (the goal: at most 1.1), and the RMSE against
+the truth (values clamped to [0, 1], as everywhere in this project) beside the plain shader's.
+Writes OUT/README.md and OUT/uniform_rules.json. It does not measure time.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+SHADERS = ("bricks", "checkerboard", "circles", "color_circles", "fire", "quadratic_sine",
+           "zigzag")
+GEOMETRIES = ("plane", "sphere", "saddle")
+PARALLAX = ("none", "ripples", "bumps")
+RULES = ("exact", "dorn", "gaussian", "box", "tent", "truncated", "mc:8")
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def one(shader: str, geometry: str, parallax: str, size: tuple[int, int], samples: int) -> dict:
+    import numpy as np
+
+    from shd_lang.scene import Scene, compile_scene
+    from shd_lang.variant import Choice, variant
+    from shd_render.frame import Frame, render
+    from shd_render.image_error import rmse
+    from shd_render.truth import ground_truth
+
+    dag, binding = compile_scene(str(ROOT / "examples" / f"{shader}.shd"), Scene(geometry, parallax))
+    frame = Frame(size[0], size[1], 0.0, 1)
+    gt = ground_truth(dag, binding, frame, samples)
+    truth = gt.image
+    tmax = float(np.nanmax(truth))
+    plain = render(variant(dag, binding), frame).image
+    row = {"truth_max": tmax, "plain_rmse": float(rmse(plain, truth)), "rules": {}}
+    for r in RULES:
+        img = render(variant(dag, binding, Choice.smooth(r)), frame).image
+        finite = img[np.isfinite(img)]
+        row["rules"][r] = {"nan": int(np.isnan(img).sum()), "inf": int(np.isinf(img).sum()),
+                           "max_over_truth_max": float(finite.max() / tmax) if finite.size else None,
+                           "rmse": float(rmse(np.nan_to_num(img, nan=0.0), truth))}
+    return row
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("-o", "--output", type=Path, default=Path("results/uniform_rules"))
+    p.add_argument("--size", default="120x80")
+    p.add_argument("--samples", type=int, default=256)
+    p.add_argument("--shader", action="append", choices=SHADERS, default=[])
+    a = p.parse_args()
+    size = tuple(int(v) for v in a.size.split("x"))
+    rows = {}
+    started = time.time()
+    for sh in a.shader or SHADERS:
+        for g in GEOMETRIES:
+            for par in PARALLAX:
+                key = f"{sh}_{par}@{g}"
+                rows[key] = one(sh, g, par, size, a.samples)
+                worst = max((v["max_over_truth_max"] or 0.0) for v in rows[key]["rules"].values())
+                print(f"{key}: worst max/truth max {worst:.3f} "
+                      f"({time.time() - started:.0f} s)", file=sys.stderr, flush=True)
+    a.output.mkdir(parents=True, exist_ok=True)
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True, cwd=ROOT).stdout.strip()
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                           capture_output=True, text=True, cwd=ROOT).stdout.strip()
+    meta = {"command": f"python bench/uniform_rules.py -o {a.output} --size {a.size} "
+                       f"--samples {a.samples}", "commit": commit + ("+dirty" if dirty else ""),
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+            "machine": f"{platform.processor() or platform.machine()}"}
+    (a.output / "uniform_rules.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    lines = ["# Every uniform rule on every combination", "",
+             f"Command: `{meta['command']}` at commit {meta['commit']}, {meta['date']}. "
+             f"Frames of {a.size}, t = 0, path 1; truth: two estimates of {a.samples} pattern "
+             "draws. Per rule: NaN pixels, max/T (the frame's largest value over the truth's "
+             "largest; the goal is at most 1.1) and the RMSE against the truth (clamped to "
+             "[0, 1]); `plain` is the plain shader's RMSE.", ""]
+    head = "| combination | plain | " + " | ".join(RULES) + " |"
+    lines += [head, "|---|---:|" + "---:|" * len(RULES)]
+    for key, row in rows.items():
+        cells = []
+        for r in RULES:
+            v = row["rules"][r]
+            m = v["max_over_truth_max"]
+            flag = " **NaN %d**" % v["nan"] if v["nan"] else ""
+            cells.append(f"{v['rmse']:.4f} ({m:.2f}){flag}" if m is not None else "all NaN")
+        lines.append(f"| {key} | {row['plain_rmse']:.4f} | " + " | ".join(cells) + " |")
+    over = [(k, r, v["rules"][r]["max_over_truth_max"]) for k, v in rows.items() for r in RULES
+            if (v["rules"][r]["max_over_truth_max"] or 0) > 1.1]
+    nans = [(k, r) for k, v in rows.items() for r in RULES if v["rules"][r]["nan"]]
+    lines += ["", "Cells: RMSE (max/T).", "",
+              f"Above 1.1 x the truth's largest value: {len(over)} of {len(rows) * len(RULES)} "
+              "(combination, rule) frames" + (": " + ", ".join(f"{k} {r} {m:.2f}" for k, r, m in over)
+                                             if over else "") + ".",
+              f"With NaN pixels: {len(nans)}" + (": " + ", ".join(f"{k} {r}" for k, r in nans)
+                                                 if nans else "") + "."]
+    (a.output / "README.md").write_text("\n".join(lines) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
