@@ -44,13 +44,13 @@ def one(shader: str, geometry: str, parallax: str, size: tuple[int, int], sample
     truth = gt.image
     tmax = float(np.nanmax(truth))
     plain = render(variant(dag, binding), frame).image
-    row = {"truth_max": tmax, "plain_rmse": float(rmse(plain, truth)), "rules": {}}
+    row = {"truth_max": tmax, "plain_rmse": rmse(plain, truth).rmse, "rules": {}}
     for r in RULES:
         img = render(variant(dag, binding, Choice.smooth(r)), frame).image
         finite = img[np.isfinite(img)]
         row["rules"][r] = {"nan": int(np.isnan(img).sum()), "inf": int(np.isinf(img).sum()),
                            "max_over_truth_max": float(finite.max() / tmax) if finite.size else None,
-                           "rmse": float(rmse(np.nan_to_num(img, nan=0.0), truth))}
+                           "rmse": rmse(img, truth).rmse}
     return row
 
 
