@@ -6,8 +6,8 @@ sampled; the same node on both sides is exactly rho = 1). Formulas: docs/smoothi
 from __future__ import annotations
 
 from ..frag import F, Phi, fmax, sqrt, where
-from .moments import (RHO_PARAM, clark_max, half_width, is_zero, nan_stat, power_of_known,
-                      product)
+from .moments import (MAX_EXACT_POWER, RHO_PARAM, clark_max, half_width, int_power, is_zero,
+                      nan_stat, power_of_known, product)
 from .registry import rule
 from .series import horner_t2, power_series
 from .stat import NodeCtx, Stat
@@ -49,7 +49,51 @@ def mul(ctx: NodeCtx) -> Stat:
     if ctx.node.args[0] == ctx.node.args[1]:
         known = power_of_known(ctx, ctx.node.args[0], 2)
         return known if known is not None else _moments_square(lhs)
+    powers = repeated_factors(ctx) if ctx.param("rho", "zero") == "zero" else None
+    if powers is not None:
+        return powers
     return product(lhs, rhs, ctx.cov(0, 1))
+
+
+def repeated_factors(ctx: NodeCtx) -> Stat | None:
+    """A product tree in which a random factor repeats (x*x*x, (s*z)*z) is taken as the
+    product of integer powers of its distinct factors, x^n with exact Gaussian moments, the
+    distinct factors independent (rho=zero, the only option this applies under): node by
+    node, x*x*x would multiply x^2 and x as if independent (E = 3.915 for x ~ N(1.5, 0.6^2),
+    truth 4.995). None where no random factor repeats."""
+    dag, stats = ctx.lower.dag, ctx.lower.stats
+    count: dict = {}
+    stack = list(ctx.node.args)
+    while stack:
+        a = stack.pop()
+        if a not in stats:  # inside a Monte-Carlo group: its moments are the group's
+            return None
+        n = dag.nodes[a]
+        if n.op == "mul" and stats[a].random and len(count) < 16:
+            stack.extend(n.args)
+        else:
+            count[a] = count.get(a, 0) + 1
+    if not any(k > 1 and stats[a].random for a, k in count.items()):
+        return None
+    out = None
+    for a, k in sorted(count.items(), key=lambda item: -item[1]):
+        s = ctx.lower._as_float(stats[a])
+        if k > 1 and s.random:
+            known = power_of_known(ctx, a, k) if k <= MAX_EXACT_POWER else None
+            g = known if known is not None else (int_power(s, k) if k <= MAX_EXACT_POWER else None)
+            if g is None:
+                return None
+        elif k > 1:
+            g = Stat(s.mean.ap("pow", float(k)), None)
+        else:
+            g = s
+        if out is None:
+            out = g
+        elif not (out.random or g.random):
+            out = Stat(out.mean * g.mean, None)
+        else:
+            out = product(out, g, 0.0)
+    return out
 
 
 def reciprocal(ctx: NodeCtx, s: Stat, kernel: str = "box") -> Stat:

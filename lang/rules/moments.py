@@ -184,7 +184,7 @@ def zero_divisor_limit(c: Stat, nonzero: F, st: Stat) -> Stat:
     return Stat(where(nonzero, st.mean, 0.0), where(nonzero, st.var, c.var * (1.0 / 3.0)))
 
 
-def _int_power(x: Stat, n: int) -> Stat:
+def int_power(x: Stat, n: int) -> Stat:
     mu, v = x.mean, x.var
     moments = [mu.lift(1.0), mu]
     for j in range(2, n + 1):
@@ -210,7 +210,7 @@ def power_moments(ctx: NodeCtx) -> Stat:
     p = ctx.arg_const(1)
     if p is not None and 0 <= p <= MAX_EXACT_POWER and p == int(p):  # false for inf, NaN
         known = power_of_known(ctx, ctx.node.args[0], int(p))
-        return known if known is not None else _int_power(x, int(p))
+        return known if known is not None else int_power(x, int(p))
     # no Gaussian smoothing exists: the adaptive box (docs/smoothing.md#what-has-no-gaussian-rule)
     if p is not None:
         return box_power(ctx, x, p, "box")
