@@ -3,8 +3,9 @@ truth's largest, and the RMSE against the truth beside the plain shader's.
 
     .venv/bin/python bench/uniform_rules.py -o results/uniform_rules
 
-For each of the 63 combinations (7 shaders x plane, sphere, saddle x none, ripples, bumps) at
-`--size` (default 120x80), t = 0, path 1: the ground truth (two estimates of `--samples`
+For each of the 63 combinations (7 shaders x plane, sphere, saddle x none, ripples, bumps), at
+every `--stride`-th pixel centre of the 480x320 frame both ways (default 4: 120 x 80 points over
+the whole image), t = 0, path 1: the ground truth (two estimates of `--samples`
 pattern draws each) and the frame under `--rule X` for X in exact, dorn, gaussian, box, tent,
 truncated and mc:8 (the C backend). Reports per combination and rule: NaN pixels, the largest
 value over the truth's largest value in that frame (the goal: at most 1.1), and the RMSE against
@@ -29,62 +30,67 @@ RULES = ("exact", "dorn", "gaussian", "box", "tent", "truncated", "mc:8")
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def one(shader: str, geometry: str, parallax: str, size: tuple[int, int], samples: int) -> dict:
+def one(shader: str, geometry: str, parallax: str, stride: int, samples: int) -> dict:
     import numpy as np
 
     from shd_lang.scene import Scene, compile_scene
     from shd_lang.variant import Choice, variant
-    from shd_render.frame import Frame, render
+    from shd_render.frame import STREAM_GT, Frame, stream_seed
     from shd_render.image_error import rmse
-    from shd_render.truth import ground_truth
+    from shd_render.points import run
+    from shd_render.truth import program_key, truth
 
     dag, binding = compile_scene(str(ROOT / "examples" / f"{shader}.shd"), Scene(geometry, parallax))
-    frame = Frame(size[0], size[1], 0.0, 1)
-    gt = ground_truth(dag, binding, frame, samples)
-    truth = gt.image
-    tmax = float(np.nanmax(truth))
-    plain = render(variant(dag, binding), frame).image
-    row = {"truth_max": tmax, "plain_rmse": rmse(plain, truth).rmse, "rules": {}}
+    frame = Frame(480, 320, 0.0, 1)
+    jj, ii = np.mgrid[0:frame.height:stride, 0:frame.width:stride]
+    values = {"x": ii.ravel() + 0.5, "y": jj.ravel() + 0.5, "t": 0.0, "path": 1.0}
+    n = ii.size
+    key = f"{program_key(dag)}-stride{stride}-p1-t0.0-n{samples}"
+    seeds = (stream_seed(STREAM_GT, frame, 0), stream_seed(STREAM_GT, frame, 1))
+    gt = truth(dag, binding, values, n, key, seeds, samples).halves.mean(axis=0)
+    tmax = float(np.nanmax(gt))
+    plain = run(variant(dag, binding), values, n)
+    row = {"truth_max": tmax, "plain_rmse": rmse(plain, gt).rmse, "rules": {}}
     for r in RULES:
-        img = render(variant(dag, binding, Choice.smooth(r)), frame).image
+        img = run(variant(dag, binding, Choice.smooth(r)), values, n)
         finite = img[np.isfinite(img)]
         row["rules"][r] = {"nan": int(np.isnan(img).sum()), "inf": int(np.isinf(img).sum()),
                            "max_over_truth_max": float(finite.max() / tmax) if finite.size else None,
-                           "rmse": rmse(img, truth).rmse}
+                           "rmse": rmse(img, gt).rmse}
     return row
 
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("-o", "--output", type=Path, default=Path("results/uniform_rules"))
-    p.add_argument("--size", default="120x80")
+    p.add_argument("--stride", type=int, default=4,
+                   help="every STRIDE-th pixel of the 480x320 frame, both ways (default 4)")
     p.add_argument("--samples", type=int, default=256)
     p.add_argument("--shader", action="append", choices=SHADERS, default=[])
     a = p.parse_args()
-    size = tuple(int(v) for v in a.size.split("x"))
     rows = {}
     started = time.time()
-    for sh in a.shader or SHADERS:
-        for g in GEOMETRIES:
-            for par in PARALLAX:
-                key = f"{sh}_{par}@{g}"
-                rows[key] = one(sh, g, par, size, a.samples)
-                worst = max((v["max_over_truth_max"] or 0.0) for v in rows[key]["rules"].values())
-                print(f"{key}: worst max/truth max {worst:.3f} "
-                      f"({time.time() - started:.0f} s)", file=sys.stderr, flush=True)
-    a.output.mkdir(parents=True, exist_ok=True)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, cwd=ROOT).stdout.strip()
     dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
                            capture_output=True, text=True, cwd=ROOT).stdout.strip()
-    meta = {"command": f"python bench/uniform_rules.py -o {a.output} --size {a.size} "
+    for sh in a.shader or SHADERS:
+        for g in GEOMETRIES:
+            for par in PARALLAX:
+                key = f"{sh}_{par}@{g}"
+                rows[key] = one(sh, g, par, a.stride, a.samples)
+                worst = max((v["max_over_truth_max"] or 0.0) for v in rows[key]["rules"].values())
+                print(f"{key}: worst max/truth max {worst:.3f} "
+                      f"({time.time() - started:.0f} s)", file=sys.stderr, flush=True)
+    a.output.mkdir(parents=True, exist_ok=True)
+    meta = {"command": f"python bench/uniform_rules.py -o {a.output} --stride {a.stride} "
                        f"--samples {a.samples}", "commit": commit + ("+dirty" if dirty else ""),
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
             "machine": f"{platform.processor() or platform.machine()}"}
     (a.output / "uniform_rules.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
     lines = ["# Every uniform rule on every combination", "",
              f"Command: `{meta['command']}` at commit {meta['commit']}, {meta['date']}. "
-             f"Frames of {a.size}, t = 0, path 1; truth: two estimates of {a.samples} pattern "
+             f"Every {a.stride}th pixel of the 480x320 frame both ways, t = 0, path 1; truth: two estimates of {a.samples} pattern "
              "draws. Per rule: NaN pixels, max/T (the frame's largest value over the truth's "
              "largest; the goal is at most 1.1) and the RMSE against the truth (clamped to "
              "[0, 1]); `plain` is the plain shader's RMSE.", ""]

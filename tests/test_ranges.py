@@ -100,7 +100,8 @@ def all_nodes(dag: Dag) -> Dag:
 
 @pytest.mark.parametrize("shader", ["bricks", "checkerboard", "circles", "color_circles", "fire",
                                     "quadratic_sine", "zigzag"])
-@pytest.mark.parametrize("geometry,parallax", [("plane", "bumps"), ("sphere", "ripples")])
+@pytest.mark.parametrize("geometry,parallax", [("plane", "bumps"), ("sphere", "ripples"),
+                                               ("saddle", "none")])
 def test_every_scene_node_stays_in_its_range(shader, geometry, parallax):
     from shd_lang.scene import Scene, compile_scene
 
@@ -135,6 +136,10 @@ def test_normalize_gives_unit_components_and_cauchy_schwarz_bounds_dots():
     assert hi == pytest.approx(1.0) and lo == pytest.approx(-1.0)
     v = "vec3 V = normalize(vec3(a, b, c));\n"
     assert out_range(head + n + v + "return dot(N, V); }") == pytest.approx((-1.0, 1.0))
+    # a folded constant lane (the saddle's normal has y = -1)
+    c = "vec3 C = normalize(vec3(x, -1.0, z));\n"
+    assert out_range(head + c + "return C.y; }") == pytest.approx((-1.0, 1.0))
+    assert out_range(head + c + "return dot(C, vec3(0.6, 0.0, 0.8)); }")[1] == pytest.approx(1.0)
     # not a unit vector: x / sqrt(y*y + z*z) is unbounded
     assert out_range(head + "return x / sqrt(y * y + z * z); }") == (-math.inf, math.inf)
 

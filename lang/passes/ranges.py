@@ -49,7 +49,9 @@ class _Vectors:
 
     def __init__(self, dag: Dag, out: dict):
         self.dag, self.out = dag, out
-        self.squares: dict[NodeId, frozenset] = {}  # sqrt(sum of squares) -> the squared nodes
+        # sqrt(sum of squares) -> (the squared nodes, the sum of its constant terms, the one
+        # constant lane taken from them)
+        self.squares: dict[NodeId, tuple] = {}
         self.comp: dict[NodeId, tuple] = {}
         self.norm: dict[object, float] = {}
 
@@ -57,7 +59,7 @@ class _Vectors:
         op, args = node.op, node.args
         if op == "sqrt":
             self._sum_of_squares(nid, args[0])
-        elif op == "div" and args[1] in self.squares and args[0] in self.squares[args[1]]:
+        elif op == "div" and args[1] in self.squares and self._lane_of(args[0], args[1]):
             self.comp[nid] = (args[1], args[0], 1.0)
             self.norm[args[1]] = 1.0
         elif op == "neg" and args[0] in self.comp:
@@ -77,18 +79,33 @@ class _Vectors:
         n = self.dag.nodes[nid]
         return float(n.value) if n.op == "const" else None
 
+    def _lane_of(self, x: NodeId, norm: NodeId) -> bool:
+        """Whether x / norm is a lane of a unit vector: x*x is one of the norm's squares, or x
+        is a constant k with k^2 at most the norm's constant terms (a folded lane, as the
+        y = -1 of the saddle's normal; one such lane per norm)."""
+        squares, const_sum, used = self.squares[norm]
+        if x in squares:
+            return True
+        k = self._const(x)
+        if k is None or k * k > const_sum or (used is not None and used != x):
+            return False
+        self.squares[norm] = (squares, const_sum, x)
+        return True
+
     def _sum_of_squares(self, nid: NodeId, arg: NodeId) -> None:
         terms: list = []
         _sum_leaves(self.dag, arg, 1.0, terms)
-        squares = []
+        squares, const_sum = [], 0.0
         for sign, t in terms:
             tn = self.dag.nodes[t]
             if sign > 0 and tn.op == "mul" and tn.args[0] == tn.args[1]:
                 squares.append(tn.args[0])
+            elif tn.op == "const" and sign * float(tn.value) >= 0.0:
+                const_sum += sign * float(tn.value)
             elif not ((sign > 0 and self.out[t][0] >= 0.0) or (sign < 0 and self.out[t][1] <= 0.0)):
                 return
-        if squares:
-            self.squares[nid] = frozenset(squares)
+        if squares or const_sum > 0.0:
+            self.squares[nid] = (frozenset(squares), const_sum, None)
 
     def form(self, nid: NodeId):
         """A sum's terms: {key: {lane: coef}} (constant multiples of components), dot products
