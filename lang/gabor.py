@@ -35,6 +35,21 @@ def _next(state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return new, new.astype(np.float64) / float(MASK32)
 
 
+def _counts(state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each cell's Poisson impulse count from its seeded state (the product of uniform draws
+    until it falls below e^-mean), and the state after the draws."""
+    state, tau = _next(state)
+    count = np.zeros(state.shape, dtype=np.int64)
+    active = tau > EXP_NEG_MEAN
+    while active.any():
+        count += active
+        new, draw = _next(state)
+        state = np.where(active, new, state)  # a finished cell draws no more
+        tau = np.where(active, tau * draw, tau)
+        active = active & (tau > EXP_NEG_MEAN)
+    return state, count
+
+
 def impulses(u: np.ndarray, v: np.ndarray):
     """Yield (mask, dx, dy, w, omega) per impulse slot; dx, dy in texture units."""
     u = np.asarray(u, dtype=np.float64)
@@ -49,15 +64,7 @@ def impulses(u: np.ndarray, v: np.ndarray):
             sx = np.mod(ci + di, PERIOD)
             sy = np.mod(cj + dj, PERIOD)
             state = (sy * PERIOD + sx).astype(np.uint64)
-            state, tau = _next(state)
-            count = np.zeros(u.shape, dtype=np.int64)
-            active = tau > EXP_NEG_MEAN
-            while active.any():
-                count += active
-                new, draw = _next(state)
-                state = np.where(active, new, state)  # a finished point draws no more
-                tau = np.where(active, tau * draw, tau)
-                active = active & (tau > EXP_NEG_MEAN)
+            state, count = _counts(state)
             # Impulses are drawn after the count, in order: xi_x, xi_y, w, omega.
             for j in range(int(count.max()) if count.size else 0):
                 state, xi_x = _next(state)
@@ -125,15 +132,7 @@ def bound() -> float:
     if not _BOUND:
         sy, sx = np.meshgrid(np.arange(PERIOD), np.arange(PERIOD), indexing="ij")
         state = (sy * PERIOD + sx).astype(np.uint64).ravel()
-        state, tau = _next(state)
-        count = np.zeros(state.shape, dtype=np.int64)
-        active = tau > EXP_NEG_MEAN
-        while active.any():
-            count += active
-            new, draw = _next(state)
-            state = np.where(active, new, state)
-            tau = np.where(active, tau * draw, tau)
-            active = active & (tau > EXP_NEG_MEAN)
+        _, count = _counts(state)
         grid = count.reshape(PERIOD, PERIOD)
         around = sum(np.roll(np.roll(grid, di, 0), dj, 1) for di in (-1, 0, 1) for dj in (-1, 0, 1))
         _BOUND.append(float(NORM * K * around.max()) * (1.0 + 1e-12))
