@@ -203,6 +203,23 @@ def test_sampled_rho_needs_and_uses_points():
     assert v3 == pytest.approx(v4, rel=1e-12) and v3[1] != pytest.approx(v1[1], rel=1e-3)
 
 
+def test_a_sampled_select_reads_each_sides_correlation_with_the_margin():
+    """rho=sampled on select(x > 0.2, 2x, 1 - x): the sides' correlations with the margin are
+    estimated (+1 and -1 for these affine sides), so it matches the exact affine Stein select,
+    which the independent mixture (rho=zero) does not."""
+    dag = compile_source("float main(float x) { return x > 0.2 ? 2.0 * x : 1.0 - x; }")
+    cfg = LowerConfig(sample_points={"x": np.array([0.1, 0.2, 0.4])})
+    at = {"x": np.array([0.2, 0.25])}
+    out = {rho: evaluate(lower(dag, Schedule.uniform(f"gaussian:rho={rho}"), {"x": 0.3},
+                               cfg).dag, at) for rho in ("sampled", "affine", "zero")}
+    assert out["sampled"] == pytest.approx(out["affine"], rel=1e-5)
+    assert abs(out["zero"][0, 0] - out["affine"][0, 0]) > 0.05
+    z, w = np.polynomial.hermite_e.hermegauss(80)
+    xs = 0.2 + 0.3 * z
+    truth = (w * np.where(xs > 0.2, 2.0 * xs, 1.0 - xs)).sum() / w.sum()
+    assert out["affine"][0, 0] == pytest.approx(truth, rel=2e-3)  # 80 nodes across the kink
+
+
 def test_bad_rule_names_and_params():
     dag = compile_source(SRC)
     with pytest.raises(CompileError, match="unknown rule 'nope'"):

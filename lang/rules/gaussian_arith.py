@@ -5,9 +5,11 @@ sampled; the same node on both sides is exactly rho = 1). Formulas: docs/smoothi
 """
 from __future__ import annotations
 
-from ..frag import F, Phi, fmax, sqrt, where
-from .moments import (MAX_EXACT_POWER, RHO_PARAM, clark_max, half_width, int_power, is_zero,
-                      nan_stat, power_of_known, product)
+import math
+
+from ..frag import F, Phi, fmax, phi, sqrt, where
+from .moments import (MARGIN_SIGN, MAX_EXACT_POWER, RHO_PARAM, clark_max, half_width,
+                      int_power, is_zero, nan_stat, power_of_known, product)
 from .registry import rule
 from .series import horner_t2, power_series
 from .stat import NodeCtx, Stat
@@ -178,17 +180,22 @@ def logic(ctx: NodeCtx) -> Stat:
     return bernoulli(1.0 - (1.0 - p[0]) * (1.0 - p[1]))
 
 
-@rule("gaussian", "select", guarded=False)
+@rule("gaussian", "select", params=RHO_PARAM, guarded=False)
 def select(ctx: NodeCtx) -> Stat:
-    """Mixture with p = E[cond], cond independent of the sides a (then) and b (other)
-    (docs/smoothing.md#gaussian):
-    E = p mu_a + (1-p) mu_b, Var = p v_a + (1-p) v_b + p(1-p)(mu_a - mu_b)^2.
+    """rho=zero: a mixture with p = E[cond], cond independent of the sides a (then) and b
+    (other): E = p mu_a + (1-p) mu_b, Var = p v_a + (1-p) v_b + p(1-p)(mu_a - mu_b)^2.
+    rho=affine|sampled and a comparison as the condition: its margin g (cond = g > 0) and the
+    sides jointly Gaussian, exact by Stein's lemma (docs/smoothing.md#gaussian, `stein_select`).
     p in {0, 1} takes one side for real, so an inf or NaN on the other cannot leak."""
     cond, then, other = ctx.args
-    p = cond.mean
-    mean = other.mean + p * (then.mean - other.mean)
-    gap = then.mean - other.mean
-    var = p * then.v + (1.0 - p) * other.v + p * (1.0 - p) * gap * gap
+    p, mean, var = cond.mean, None, None
+    stein = stein_select(ctx) if ctx.param("rho", "zero") != "zero" else None
+    if stein is not None:
+        p, mean, var = stein
+    else:
+        gap = then.mean - other.mean
+        mean = other.mean + p * gap
+        var = p * then.v + (1.0 - p) * other.v + p * (1.0 - p) * gap * gap
     then_var = then.var if then.random else ctx.const(0.0)
     other_var = other.var if other.random else ctx.const(0.0)
     # A side whose moments are not finite (undefined at its mean: sqrt or log of a mean at or
@@ -203,6 +210,70 @@ def select(ctx: NodeCtx) -> Stat:
     one, zero = p >= 1.0, p <= 0.0
     return Stat(where(one, then.mean, where(zero, other.mean, mean)),
                 where(one, then_var, where(zero, other_var, var)))
+
+
+def stein_select(ctx: NodeCtx) -> tuple[F, F, F] | None:
+    """(P, E, Var) of select(g > 0, a, b) for a comparison's margin g = s (A - B), jointly
+    Gaussian with a and b (Stein's lemma), or None when the condition is not a comparison of
+    random values. With z = mu_g / sigma_g, k = phi(z) / sigma_g, c_x = Cov(x, g), gap = mu_a - mu_b:
+    E = mu_b + P gap + (c_a - c_b) k, and Var, written about the mixture's mean so that it
+    does not cancel, = the mixture's Var + 2 gap ((1-P) c_a + P c_b) k
+    - (c_a^2 - c_b^2) z k / sigma_g - (c_a - c_b)^2 k^2 (at least 0)."""
+    low, rho = ctx.lower, ctx.param("rho", "zero")
+    cid = ctx.node.args[0]
+    cnode = low.dag.nodes[cid]
+    if cnode.op not in MARGIN_SIGN:
+        return None
+    ia, ib = cnode.args
+    sa, sb = low.stats[ia], low.stats[ib]
+    if not (sa.random or sb.random):
+        return None
+    sign = MARGIN_SIGN[cnode.op]
+    mu_g = sa.mean - sb.mean if sign > 0 else sb.mean - sa.mean
+    v_g = sa.v + sb.v
+    c_ab = low.node_cov(ia, sa, ib, sb, rho, (cid, 0, 1))
+    if not is_zero(c_ab):
+        v_g = v_g - 2.0 * c_ab
+    v_g = fmax(v_g if isinstance(v_g, F) else ctx.const(v_g), 0.0)
+    s_g = sqrt(v_g)
+    covs = []
+    for k in (1, 2):
+        side_id, side = ctx.node.args[k], ctx.args[k]
+        if not side.random:
+            c = 0.0
+        elif rho == "sampled":
+            c = low.sampled_rho((ctx.nid, 0, k)) * side.sigma * s_g
+        else:  # affine: Cov(x, g) = s (Cov(x, A) - Cov(x, B))
+            c = (low.node_cov(side_id, side, ia, sa, rho, None)
+                 - low.node_cov(side_id, side, ib, sb, rho, None))
+            c = sign * c if not is_zero(c) else 0.0
+        if isinstance(c, F):  # a side with an infinite slope (sqrt at 0): the mixture's 0
+            c = where(c.ap("abs") < math.inf, c, 0.0)
+        covs.append(c)
+    c_a, c_b = covs
+    then, other = ctx.args[1], ctx.args[2]
+    live = v_g > 0.0
+    safe = where(live, s_g, 1.0)
+    z = mu_g / safe
+    plain = sa.mean.ap(cnode.op, sb.mean)  # sigma_g = 0: the comparison itself (ties too)
+    p = where(live, Phi(z), where(plain, 1.0, 0.0))
+    q = where(live, Phi(-z), where(plain, 0.0, 1.0))
+    k = where(live, phi(z) / safe, 0.0)
+    gap = then.mean - other.mean
+    mean = other.mean + p * gap
+    var = p * then.v + q * other.v + p * q * gap * gap
+    dc = c_a - c_b
+    if not is_zero(dc):
+        mean = mean + dc * k
+        var = var - dc * dc * k * k
+    lin = q * c_a + p * c_b
+    if not is_zero(lin):
+        var = var + 2.0 * gap * lin * k
+    sq = c_a * c_a - c_b * c_b
+    if not is_zero(sq):
+        var = var - sq * z * k / safe
+    var = fmax(var if isinstance(var, F) else ctx.const(var), 0.0)
+    return p, mean, var
 
 
 @rule("gaussian", "max", "min", params=RHO_PARAM)

@@ -122,15 +122,22 @@ class Lowerer:
         return self._grads[nid]
 
     def covariance(self, ctx: NodeCtx, i: int, j: int, rho: str) -> F | float:
-        lhs, rhs = ctx.args[i], ctx.args[j]
-        if not (lhs.random and rhs.random):
+        a, b = ctx.node.args[i], ctx.node.args[j]
+        return self.node_cov(a, ctx.args[i], b, ctx.args[j], rho, (ctx.nid, i, j))
+
+    def node_cov(self, a: NodeId, sa: Stat, b: NodeId, sb: Stat, rho: str,
+                 key: tuple | None) -> F | float:
+        """Cov of nodes a and b (moments sa, sb) under `rho`: the same node is its variance;
+        affine takes the correlation of the forward gradients, sampled the estimate stored
+        under `key` (an operand pair: sampled.estimate_correlations), times the sigmas."""
+        if not (sa.random and sb.random):
             return 0.0
-        if ctx.node.args[i] == ctx.node.args[j]:
-            return lhs.var
+        if a == b:
+            return sa.var
         if rho == "zero":
             return 0.0
         if rho == "affine":
-            ga, gb = self.grad(ctx.node.args[i]), self.grad(ctx.node.args[j])
+            ga, gb = self.grad(a), self.grad(b)
             s2 = [s * s for _, _, s in self.random_lanes]
             num = total([mul(mul(x, y), w) for x, y, w in zip(ga, gb, s2)])
             den = mul(total([mul(mul(x, x), w) for x, w in zip(ga, s2)]),
@@ -142,22 +149,23 @@ class Lowerer:
             else:
                 den = den if isinstance(den, F) else F(self.b, self.b.const(den))
                 r = where(den > 0.0, num / sqrt(fmax(den, 1e-300)), 0.0)
-            return r * lhs.sigma * rhs.sigma
+            return r * sa.sigma * sb.sigma
         if rho == "sampled":
-            return self.sampled_rho(ctx.nid, i, j) * lhs.sigma * rhs.sigma
+            return self.sampled_rho(key) * sa.sigma * sb.sigma
         raise InternalError(f"unknown rho {rho!r}")
 
-    def sampled_rho(self, nid: NodeId, i: int, j: int) -> float:
+    def sampled_rho(self, key: tuple) -> float:
         if self._rho_cache is None:
             if self.config.rho_table is not None:
                 self._rho_cache = dict(self.config.rho_table)
             elif self.config.sample_points is None:
-                self.errors.append(_choice_error(self.dag, nid, "rho=sampled needs sample points "
-                                                 "(representative input values) to estimate from"))
+                self.errors.append(_choice_error(
+                    self.dag, key[0], "rho=sampled needs sample points "
+                    "(representative input values) to estimate from"))
                 self._rho_cache = {}
             else:
                 self._rho_cache = estimate_correlations(self.dag, self.sigmas, self.config)
-        return self._rho_cache.get((nid, i, j), 0.0)
+        return self._rho_cache.get(key, 0.0)
 
     # ---- the walk ----------------------------------------------------------------------------
     def run(self) -> Smoothed:

@@ -19,6 +19,8 @@ LN2 = math.log(2.0)
 MAX_SERIES_POWER = 64  # |p| above this: x^p is not smoothed (see box_power)
 MAX_EXACT_POWER = 64  # the largest integer exponent with exact Gaussian moments
 RHO_PARAM = {"rho": RHO}
+# A comparison as a margin: A op B holds iff g = MARGIN_SIGN[op] * (A - B) > 0 (up to g = 0).
+MARGIN_SIGN = {"lt": -1.0, "le": -1.0, "gt": 1.0, "ge": 1.0}
 
 
 def half_width(kernel: str, s: Stat, r: F | None) -> F:

@@ -4,7 +4,10 @@ At each representative point x_j, draw n samples x_j + s * N(0, I), evaluate the
 program, and take the Pearson correlation r_j of the node's two operands; store
 rho = tanh(mean_j atanh(r_j)) with |r_j| clipped to 1 - 1e-6
 (docs/smoothing.md#correlation-rhozeroaffinesampled). Points where an operand does not vary are
-skipped. Deterministic under the config's seed.
+skipped. A select whose condition is a comparison also gets the correlation of each side
+k = 1, 2 with the comparison's margin g (MARGIN_SIGN) under the pair (0, k): the condition,
+operand 0, stands for its margin. Deterministic
+under the config's seed.
 """
 from __future__ import annotations
 
@@ -12,6 +15,7 @@ import numpy as np
 
 from ..dag import Dag
 from ..interp import run_nodes
+from .moments import MARGIN_SIGN
 
 
 def estimate_correlations(dag: Dag, sigmas: dict, config) -> dict[tuple, float]:
@@ -38,6 +42,13 @@ def estimate_correlations(dag: Dag, sigmas: dict, config) -> dict[tuple, float]:
                 a = np.broadcast_to(values[node.args[i]], (count * n,)).reshape(count, n)
                 c = np.broadcast_to(values[node.args[j]], (count * n,)).reshape(count, n)
                 out[(nid, i, j)] = out[(nid, j, i)] = _fisher_mean(a, c)
+        cond = dag.nodes[node.args[0]] if node.op == "select" else None
+        if cond is not None and cond.op in MARGIN_SIGN:
+            lhs, rhs = (values[a] for a in cond.args)
+            g = np.broadcast_to(MARGIN_SIGN[cond.op] * (lhs - rhs), (count * n,)).reshape(count, n)
+            for k in (1, 2):
+                side = np.broadcast_to(values[node.args[k]], (count * n,)).reshape(count, n)
+                out[(nid, 0, k)] = out[(nid, k, 0)] = _fisher_mean(side, g)
     return out
 
 

@@ -218,6 +218,24 @@ add(Case2("select(x>0,x,-x)", "float main(float x) { return x > 0.0 ? x : -x; }"
           note="|x| as a select; docs/smoothing.md#gaussian: error = the Stein terms"))
 
 
+# ---- select with a Gaussian condition under rho=affine: Stein's lemma, exact for affine sides -----
+add(Case2("select(a>0.3,a,b)", src2("a > 0.3 ? a : b"), ("gaussian:rho=affine",),
+          _nested(lambda a, b: a if a > 0.3 else b, outer_breaks=(0.3,)), SEL_SIG, SEL_MEANS,
+          note="docs/smoothing.md#gaussian: the Stein select"))
+add(Case2("select(x>0,x,-x)", "float main(float x) { return x > 0.0 ? x : -x; }",
+          ("gaussian:rho=affine",), lambda m, s: gauss_moments(abs, m["x"], s["x"], (0.0,)),
+          ({"x": 1e-3}, {"x": 0.3}, {"x": 1.0}), ({"x": 0.0}, {"x": 0.2}, {"x": -1.0}, {"x": 3.0}),
+          note="|x| as a select: E = 0.798 at mu = 0, sigma = 1"))
+add(Case2("select(a>b,a,b)", src2("a > b ? a : b"), ("gaussian:rho=affine",),
+          _nested(max, lambda a: [a]), AB_SIGMAS, AB_MEANS, quick=2,
+          note="max(a, b) as a select: Clark's max"))
+add(Case2("select(2a<1-b,b-a,3a)", src2("2.0 * a < 1.0 - b ? b - a : 3.0 * a"),
+          ("gaussian:rho=affine",),
+          _nested(lambda a, b: b - a if 2.0 * a < 1.0 - b else 3.0 * a,
+                  lambda a: [1.0 - 2.0 * a]), SEL_SIG, SEL_MEANS, quick=2,
+          note="both sides and the margin affine in two inputs"))
+
+
 # ---- atan2 (8x8 Gauss-Hermite, approximate) ------------------------------------------------------------
 def _atan2_valid(m, s):
     """Documented domain: sigma <= 0.3 and the footprint (8 sigma) away from the origin and
