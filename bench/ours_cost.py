@@ -91,7 +91,7 @@ def combinations(out: Path) -> list[dict]:
             continue
         cmd = data["command"].split()
         tune_out = ROOT / cmd[cmd.index("-o") + 1]
-        kept = out / "schedules" / f"{run.name}.json"
+        kept = (out / "schedules" / f"{run.name}.json").resolve()
         if not kept.exists():
             src = tune_out / row["schedule"]
             if not src.exists():
@@ -101,7 +101,7 @@ def combinations(out: Path) -> list[dict]:
         fr = data["frame"]
         found.append({"combo": run.name, "shader": cmd[cmd.index("tune") + 1],
                       "scene": cmd[cmd.index("--scene") + 1],
-                      "parallax": cmd[cmd.index("--parallax") + 1], "schedule": str(kept),
+                      "parallax": cmd[cmd.index("--parallax") + 1], "schedule": str(kept.relative_to(ROOT)) if kept.is_relative_to(ROOT) else str(kept),
                       "width": fr["width"], "height": fr["height"], "time": fr["time_frame"],
                       "path": fr["paths"][0], "id": star, "suite_frame_ms": row["frame_ms"],
                       "suite_plain_ms": data["plain"]["frame_ms"]})
@@ -112,7 +112,7 @@ def measure(c: dict, links: Path, frames: int, image: Path, cache: Path) -> dict
     """One child: an empty build cache of its own, so gcc's time is a real build."""
     env = dict(os.environ, PYTHONPATH=str(links), OMP_NUM_THREADS="1", SHD_CACHE_DIR=str(cache))
     cmd = [sys.executable, __file__, "--child", "--shader", c["shader"], "--scene", c["scene"],
-           "--parallax", c["parallax"], "--schedule", c["schedule"], "--width", str(c["width"]),
+           "--parallax", c["parallax"], "--schedule", str(ROOT / c["schedule"]), "--width", str(c["width"]),
            "--height", str(c["height"]), "--time", str(c["time"]), "--path", str(c["path"]),
            "--frames", str(frames), "--image", str(image)]
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=links)
