@@ -30,7 +30,8 @@ RULES = ("exact", "dorn", "gaussian", "box", "tent", "truncated", "mc:8")
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def one(shader: str, geometry: str, parallax: str, stride: int, samples: int) -> dict:
+def one(shader: str, geometry: str, parallax: str, stride: int, samples: int,
+        rules: tuple[str, ...] = RULES) -> dict:
     import numpy as np
 
     from shd_lang.scene import Scene, compile_scene
@@ -51,7 +52,7 @@ def one(shader: str, geometry: str, parallax: str, stride: int, samples: int) ->
     tmax = float(np.nanmax(gt))
     plain = run(variant(dag, binding), values, n)
     row = {"truth_max": tmax, "plain_rmse": rmse(plain, gt).rmse, "rules": {}}
-    for r in RULES:
+    for r in rules:
         img = run(variant(dag, binding, Choice.smooth(r)), values, n)
         finite = img[np.isfinite(img)]
         row["rules"][r] = {"nan": int(np.isnan(img).sum()), "inf": int(np.isinf(img).sum()),
@@ -67,8 +68,11 @@ def main() -> int:
                    help="every STRIDE-th pixel of the 480x320 frame, both ways (default 4)")
     p.add_argument("--samples", type=int, default=256)
     p.add_argument("--shader", action="append", choices=SHADERS, default=[])
+    p.add_argument("--rule", action="append", choices=RULES, default=[],
+                   help="only these rules (repeatable; default: all)")
     a = p.parse_args()
     rows = {}
+    rules = tuple(a.rule) or RULES
     started = time.time()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, cwd=ROOT).stdout.strip()
@@ -78,13 +82,14 @@ def main() -> int:
         for g in GEOMETRIES:
             for par in PARALLAX:
                 key = f"{sh}_{par}@{g}"
-                rows[key] = one(sh, g, par, a.stride, a.samples)
+                rows[key] = one(sh, g, par, a.stride, a.samples, rules)
                 worst = max((v["max_over_truth_max"] or 0.0) for v in rows[key]["rules"].values())
                 print(f"{key}: worst max/truth max {worst:.3f} "
                       f"({time.time() - started:.0f} s)", file=sys.stderr, flush=True)
     a.output.mkdir(parents=True, exist_ok=True)
     meta = {"command": f"python bench/uniform_rules.py -o {a.output} --stride {a.stride} "
-                       f"--samples {a.samples}", "commit": commit + ("+dirty" if dirty else ""),
+                       f"--samples {a.samples}" + "".join(f" --shader {x}" for x in a.shader)
+                       + "".join(f" --rule {r}" for r in a.rule), "commit": commit + ("+dirty" if dirty else ""),
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
             "machine": f"{platform.processor() or platform.machine()}"}
     (a.output / "uniform_rules.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
@@ -94,21 +99,21 @@ def main() -> int:
              "draws. Per rule: NaN pixels, max/T (the frame's largest value over the truth's "
              "largest; the goal is at most 1.1) and the RMSE against the truth (clamped to "
              "[0, 1]); `plain` is the plain shader's RMSE.", ""]
-    head = "| combination | plain | " + " | ".join(RULES) + " |"
-    lines += [head, "|---|---:|" + "---:|" * len(RULES)]
+    head = "| combination | plain | " + " | ".join(rules) + " |"
+    lines += [head, "|---|---:|" + "---:|" * len(rules)]
     for key, row in rows.items():
         cells = []
-        for r in RULES:
+        for r in rules:
             v = row["rules"][r]
             m = v["max_over_truth_max"]
             flag = " **NaN %d**" % v["nan"] if v["nan"] else ""
             cells.append(f"{v['rmse']:.4f} ({m:.2f}){flag}" if m is not None else "all NaN")
         lines.append(f"| {key} | {row['plain_rmse']:.4f} | " + " | ".join(cells) + " |")
-    over = [(k, r, v["rules"][r]["max_over_truth_max"]) for k, v in rows.items() for r in RULES
+    over = [(k, r, v["rules"][r]["max_over_truth_max"]) for k, v in rows.items() for r in rules
             if (v["rules"][r]["max_over_truth_max"] or 0) > 1.1]
-    nans = [(k, r) for k, v in rows.items() for r in RULES if v["rules"][r]["nan"]]
+    nans = [(k, r) for k, v in rows.items() for r in rules if v["rules"][r]["nan"]]
     lines += ["", "Cells: RMSE (max/T).", "",
-              f"Above 1.1 x the truth's largest value: {len(over)} of {len(rows) * len(RULES)} "
+              f"Above 1.1 x the truth's largest value: {len(over)} of {len(rows) * len(rules)} "
               "(combination, rule) frames" + (": " + ", ".join(f"{k} {r} {m:.2f}" for k, r, m in over)
                                              if over else "") + ".",
               f"With NaN pixels: {len(nans)}" + (": " + ", ".join(f"{k} {r}" for k, r in nans)

@@ -159,17 +159,20 @@ def test_a_reflection_has_the_length_of_the_reflected_vector(m):
 
 
 def test_gaussian_means_stay_inside_the_range_where_the_rule_alone_blows_up():
-    """x / y with y near 0 has a huge Gaussian variance; fract of it is in [0, 1] and sin of a
-    variable with that variance is 0, but pow(., 50) of a clamped base takes a Gaussian moment
-    far past 1: the projection keeps it in [0, 1]."""
+    """x / y with y near 0 has a huge Gaussian variance; its clamp is in [0, 1], and exp of 20
+    times it in [1, e^20], but exp's Gaussian moment e^(mu + v/2) of a variable with variance
+    up to 20^2/4 goes far past e^20: the projection keeps it in range. (pow(s, 50) of the
+    same base used to be the example; the clamped-Gaussian model now keeps that one in range
+    by itself: tests/rules/test_rules_clamped.py.)"""
     src = ("float main(float x, float y) { float s = clamp(x / (y - 0.5), 0.0, 1.0);\n"
-           "return pow(s, 50.0); }")
+           "return exp(20.0 * s); }")
     dag = compile_source(src)
     pts = {"x": np.linspace(-1.0, 1.0, 41), "y": np.linspace(0.45, 0.55, 41)}
     sm = lower(dag, Schedule.uniform("gaussian"), {"x": 0.5, "y": 0.5})
     m = evaluate(sm.dag, pts)[0]
-    assert np.all((m >= 0.0) & (m <= 1.0 + 1e-15))  # pow's range is rounded outward
-    # and without it the same rules leave [0, 1]: the projection is what holds it
+    top = math.exp(20.0) * (1.0 + 1e-12)  # exp's range is rounded outward
+    assert np.all((m >= 1.0 - 1e-15) & (m <= top))
+    # and without it the same rules leave [1, e^20]: the projection is what holds it
     from shd_lang.rules.lower import Lowerer
     orig = Lowerer._in_range
     try:
@@ -177,4 +180,4 @@ def test_gaussian_means_stay_inside_the_range_where_the_rule_alone_blows_up():
         raw = evaluate(lower(dag, Schedule.uniform("gaussian"), {"x": 0.5, "y": 0.5}).dag, pts)[0]
     finally:
         Lowerer._in_range = orig
-    assert np.nanmax(raw) > 1.0
+    assert np.nanmax(raw) > top

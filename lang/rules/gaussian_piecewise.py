@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 
 from ..frag import F, Phi, cos, exp, fmax, fmin, phi, sin, where
-from .moments import RHO_PARAM, clark_max, power_moments, zero_divisor_limit
+from .moments import (CLAMP_TINY, RHO_PARAM, clamped_moments, clark_max, outside_mass,
+                      power_moments, power_of_known, zero_divisor_limit)
 from .pieces import piece_moments
 from .registry import rule
 from .stat import NodeCtx, Stat
@@ -203,7 +204,21 @@ def pow_rule(ctx: NodeCtx) -> Stat:
     Hermite-chaos Var = sum_k v^k/k! (n!/(n-k)!)^2 E[X^(n-k)]^2 (docs/smoothing.md#pow); exact
     rows for exp(X)^n and sin/cos(X)^2. Any other constant exponent has no Gaussian
     smoothing: the adaptive box power. A random exponent: pow(x, y) = exp(y log x), with log
-    by the adaptive box and exp's Gaussian moments (an approximation)."""
-    return power_moments(ctx)
+    by the adaptive box and exp's Gaussian moments (an approximation).
+    A constant exponent p > 2 over a base whose static range is bounded (a specular's
+    max(R.V, 0) in [0, 1]) and whose Gaussian reaches past it: the clamped-Gaussian model
+    (moments.clamped_moments), where the unbounded Gaussian's tail would make x^p explode."""
+    st = power_moments(ctx)
+    x, p = ctx.args[0], ctx.arg_const(1)
+    lo, hi = ctx.lower.ranges[ctx.node.args[0]]
+    if (p is None or not x.random or p <= 2.0 or not math.isfinite(p)
+            or (lo == -math.inf and hi == math.inf) or (p != int(p) and lo < 0.0)
+            or (p == int(p) and power_of_known(ctx, ctx.node.args[0], int(p)) is not None)):
+        return st  # (x^2 needs only X's mean and variance, which it has; known rows are exact)
+    cl = clamped_moments(x, lo, hi, lambda y: y.ap("pow", p))
+    # the unbounded Gaussian where it has (almost) no mass outside, or where the fit failed
+    failed = cl.mean.ap("ne", cl.mean).ap("or", cl.var.ap("ne", cl.var))
+    keep = (outside_mass(x, lo, hi) < CLAMP_TINY).ap("or", failed)
+    return Stat(where(keep, st.mean, cl.mean), where(keep, st.v, cl.var))
 
 

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import math
 
-from ..frag import F, Phi, cos, exp, expm1, fmax, fmin, phi, sin, where
+import numpy as np
+
+from ..frag import F, Phi, cos, exp, expm1, fmax, fmin, phi, sin, sqrt, where
 from ..frag import mul as fmul
 from .registry import RHO
 from .series import horner_t2, kernel_moment, log_series, power_series
@@ -26,6 +28,107 @@ MARGIN_SIGN = {"lt": -1.0, "le": -1.0, "gt": 1.0, "ge": 1.0}
 def half_width(kernel: str, s: Stat, r: F | None) -> F:
     base = (SQRT3 if kernel == "box" else SQRT6) * s.sigma
     return base if r is None else fmin(base, LAMBDA * r)
+
+
+# ---- a value known to lie in [lo, hi]: the clamped-Gaussian model --------------------------------
+CLAMP_POINTS = 12  # Gauss-Legendre points over the part of the footprint inside the range
+CLAMP_SIGMAS = 6.0  # ... which is cut at m +- CLAMP_SIGMAS s
+CLAMP_NEWTON = 5  # Newton steps that fit (m, s) to X's mean and variance
+BHATIA_DAVIS_SHARE = 0.99  # of the largest variance a value in [lo, hi] with that mean can have
+CLAMP_TINY = 1e-9  # a Gaussian with less mass than this outside [lo, hi] keeps its own moments
+_GL_X, _GL_W = (tuple(float(v) for v in a) for a in np.polynomial.legendre.leggauss(CLAMP_POINTS))
+
+
+def outside_mass(x: Stat, lo: float, hi: float) -> F:
+    """The mass of N(mu, v) outside [lo, hi] (X's own Gaussian model)."""
+    s = fmax(x.sigma, 1e-300)
+    out = x.mean.lift(0.0)
+    if lo > -math.inf:
+        out = out + Phi((lo - x.mean) / s)
+    if hi < math.inf:
+        out = out + Phi((x.mean - hi) / s)
+    return out
+
+
+def _clamp_shifted(m: F, s: F, lo: float, hi: float) -> tuple:
+    """clamp(Y, lo, hi) for Y ~ N(m, s^2), about m (so that nothing cancels): its mean minus m,
+    its variance, their derivatives in m and s, and the point masses (weight, bound)."""
+    zero = m.lift(0.0)
+    e1, e2, inside, dens, tilt, masses = zero, zero, m.lift(1.0), zero, zero, []
+    if lo > -math.inf:
+        a = (lo - m) / s
+        pa, da, sh = Phi(a), phi(a), lo - m
+        e1, e2 = e1 + sh * pa + s * da, e2 + sh * sh * pa + s * sh * da
+        inside, dens, tilt = inside - pa, dens + da, tilt + a * da
+        masses.append((pa, lo))
+    if hi < math.inf:
+        b = (hi - m) / s
+        pb, db, sh = Phi(-b), phi(b), hi - m
+        e1, e2 = e1 + sh * pb - s * db, e2 + sh * sh * pb - s * sh * db
+        inside, dens, tilt = inside - pb, dens - db, tilt - b * db
+        masses.append((pb, hi))
+    e2 = e2 + s * s * inside
+    var = fmax(e2 - e1 * e1, 0.0)
+    # d/dm and d/ds of E[clamp] and of E[(clamp - m0)^2] at m0 = m (dens = phi(a) - phi(b))
+    de_m, de_s = inside, dens
+    d2_m, d2_s = 2.0 * s * dens, 2.0 * s * (inside + tilt)
+    return e1, var, (de_m, de_s, d2_m - 2.0 * e1 * de_m, d2_s - 2.0 * e1 * de_s), masses
+
+
+def _fit_clamp(x: Stat, lo: float, hi: float) -> tuple[F, F, list]:
+    """(m, s) of the Gaussian Y whose clamp to [lo, hi] has X's mean and variance: CLAMP_NEWTON
+    Newton steps from (mu, sigma) of X (s never below sigma: a clamp only shrinks variance)."""
+    mx = x.mean
+    vx = fmax(x.v if isinstance(x.v, F) else mx.lift(x.v), 0.0)
+    if lo > -math.inf and hi < math.inf:
+        # a value in [lo, hi] with mean mx has Var <= (mx - lo)(hi - mx) (Bhatia-Davis); a
+        # rule's moments past that have no clamped Gaussian: take the nearest one that is
+        inner = fmin(fmax(mx, lo), hi)
+        vx = fmin(vx, BHATIA_DAVIS_SHARE * (inner - lo) * (hi - inner))
+    sx = fmax(sqrt(vx), 1e-300)
+    m, s = mx, sx
+    for _ in range(CLAMP_NEWTON):
+        e1, v, (a, b, c, d), _ = _clamp_shifted(m, s, lo, hi)
+        r1, r2 = mx - (m + e1), vx - v
+        det = a * d - b * c
+        ok = det.ap("abs") > 1e-300
+        safe = where(ok, det, 1.0)
+        dm = where(ok, (d * r1 - b * r2) / safe, 0.0)
+        ds = where(ok, (a * r2 - c * r1) / safe, 0.0)
+        m, s = m + dm, fmax(s + ds, sx)
+    return m, s, _clamp_shifted(m, s, lo, hi)[3]
+
+
+def clamped_moments(x: Stat, lo: float, hi: float, f) -> Stat:
+    """E and Var of f(X) for X in [lo, hi] modelled as clamp(Y, lo, hi), Y ~ N(m, s^2), with
+    (m, s) fitted so that the clamp has X's mean and variance (_fit_clamp): the point masses at the bounds plus Gauss-Legendre over the
+    footprint's part inside the range (docs/smoothing.md#ranges-every-rule-stays-inside-its-nodes-range).
+    `f` maps an F to an F. Var is taken about f(m), so a flat f does not cancel."""
+    m, s, masses = _fit_clamp(x, lo, hi)
+    u = m - CLAMP_SIGMAS * s
+    w = m + CLAMP_SIGMAS * s
+    if lo > -math.inf:
+        u = fmax(u, lo)
+    if hi < math.inf:
+        w = fmin(w, hi)
+    half = fmax(0.5 * (w - u), 0.0)
+    mid = 0.5 * (w + u)
+    centre = m
+    if lo > -math.inf:
+        centre = fmax(centre, lo)
+    if hi < math.inf:
+        centre = fmin(centre, hi)
+    centre = f(centre)  # f at the footprint's centre, inside [lo, hi]
+    d1, d2 = m.lift(0.0), m.lift(0.0)
+    for wt, bound in masses:
+        d = f(m.lift(bound)) - centre
+        d1, d2 = d1 + wt * d, d2 + wt * d * d
+    for xi, wi in zip(_GL_X, _GL_W):
+        y = mid + half * xi
+        g = half * wi * phi((y - m) / s) / s
+        d = f(y) - centre
+        d1, d2 = d1 + g * d, d2 + g * d * d
+    return Stat(centre + d1, fmax(d2 - d1 * d1, 0.0))
 
 
 # ---- powers and log: the scale-free series ---------------------------------------------------

@@ -761,6 +761,8 @@ def composite_sigs() -> list[Sig]:
         Sig("(x+y)-y", "(X + Y) - Y", cancel, t2(lambda a, b: (a + b) - b), composite=True),
         Sig("1/(x*x)", "1.0 / (X * X)", one, t1(lambda x: 1.0 / (x * x), poles=[0.0],
                                                 extra=domain_extra([0.0])), composite=True),
+        Sig("bounded pow", "pow(clamp(X, 0.0, 1.0), 25.0)", one,
+            t1(lambda x: np.clip(x, 0, 1) ** 25, [0.0, 1.0]), composite=True),
         Sig("guarded sqrt", "X < 0.0 ? 0.0 : sqrt(X)", one,
             t1(lambda x: np.where(x < 0, 0.0, np.sqrt(np.maximum(x, 0.0))), [0.0],
                extra=domain_extra([0.0])), composite=True),
