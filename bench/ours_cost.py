@@ -46,7 +46,13 @@ def child(args) -> None:
 
     dag, binding = compile_scene(args.shader, Scene(args.scene, args.parallax))
     schedule = Schedule.from_json(json.loads(Path(args.schedule).read_text()))
-    v = variant(dag, binding, Choice.smooth(schedule))
+    # Schedules saved before their sampled correlations were (7408e62) need an estimate: from
+    # every 16th pixel of the frame, the same points at every commit.
+    jj, ii = np.mgrid[0:args.height:16, 0:args.width:16]
+    k = ii.size
+    points = {"x": ii.ravel() + 0.5, "y": jj.ravel() + 0.5, "t": np.full(k, args.time),
+              "path": np.full(k, float(args.path))}
+    v = variant(dag, binding, Choice.smooth(schedule), sample_points=points)
     src = backend.source(v)
     start = time.perf_counter()
     backend.build(src)
@@ -117,7 +123,9 @@ def measure(c: dict, links: Path, frames: int, image: Path, cache: Path) -> dict
            "--frames", str(frames), "--image", str(image)]
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=links)
     if done.returncode != 0:
-        raise SystemExit(f"{c['combo']}: the child failed:\n{done.stderr[-2000:]}")
+        last = (done.stderr.strip().splitlines() or ["(no message)"])[-1]
+        print(f"{c['combo']}: the child failed: {last}", file=sys.stderr)
+        return {"failed": last}
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -170,6 +178,11 @@ def main() -> None:
                     for r in revs:
                         got[r].append(measure(c, links[r], args.frames, tmp / f"{r}.npy",
                                               tmp / f"cache-{i}-{p}-{r}"))
+                bad = {r: g[0]["failed"] for r, g in got.items() if "failed" in g[0]}
+                if bad:
+                    rows.append(dict(c, failed=bad))
+                    write(args, revs, rows, commits, started)
+                    continue
                 images = {r: np.load(tmp / f"{r}.npy") for r in revs}
                 row = dict(c, at={})
                 for r in revs:
@@ -183,6 +196,7 @@ def main() -> None:
                         "frame_ms": statistics.median(runs), "frame_ms_runs": runs,
                         "max_abs_diff": diff, "nan": int(np.isnan(images[r]).sum())}
                 rows.append(row)
+                write(args, revs, rows, commits, started)  # after each combination
                 print(f"[{i + 1}/{len(combos)}] {c['combo']}: " + ", ".join(
                     f"{commits[r]} {row['at'][r]['frame_ms']:.2f} ms {row['at'][r]['nodes']} nodes"
                     for r in revs), file=sys.stderr)
@@ -191,7 +205,6 @@ def main() -> None:
                 if r != "worktree":
                     subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
                                     str(tmp / f"tree-{r}")], check=False)
-    write(args, revs, rows, commits, started)
 
 
 def write(args, revs: list[str], rows: list[dict], commits: dict, started: str) -> None:
@@ -213,7 +226,10 @@ def write(args, revs: list[str], rows: list[dict], commits: dict, started: str) 
                  for k, n in enumerate(names)) + " |",
              "|---|" + "---:|" * (3 * len(names) + 2 * (len(names) - 1))]
     ratios = {r: [] for r in revs[1:]}
+    failed = [row for row in rows if "failed" in row]
     for row in rows:
+        if "failed" in row:
+            continue
         cells = []
         ref = row["at"][revs[0]]["frame_ms"]
         for k, r in enumerate(revs):
@@ -229,6 +245,9 @@ def write(args, revs: list[str], rows: list[dict], commits: dict, started: str) 
             lines.append(f"- {commits[r]} / {names[0]} frame time: median "
                          f"{statistics.median(rs):.2f}, range {min(rs):.2f} to {max(rs):.2f} over "
                          f"{len(rs)} combinations.")
+    for row in failed:
+        lines.append(f"- {row['combo']}: not measured, " + "; ".join(
+            f"{commits[r]}: {msg}" for r, msg in row["failed"].items()))
     (args.out / "README.md").write_text("\n".join(lines) + "\n")
 
 

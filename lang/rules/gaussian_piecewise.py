@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 from ..frag import F, Phi, cos, exp, fmax, fmin, phi, sin, where
-from .moments import (CLAMP_TINY, RHO_PARAM, clamped_moments, clark_max, outside_mass,
+from .moments import (RHO_PARAM, clamped_mean, clark_max, clear_of,
                       power_moments, power_of_known, zero_divisor_limit)
 from .pieces import piece_moments
 from .registry import rule
@@ -207,7 +207,7 @@ def pow_rule(ctx: NodeCtx) -> Stat:
     by the adaptive box and exp's Gaussian moments (an approximation).
     A constant exponent p > 2 over a base whose static range is bounded (a specular's
     max(R.V, 0) in [0, 1]) and whose Gaussian reaches past it: the clamped-Gaussian model
-    (moments.clamped_moments), where the unbounded Gaussian's tail would make x^p explode."""
+    (moments.clamped_mean), where the unbounded Gaussian's tail would make x^p explode."""
     st = power_moments(ctx)
     x, p = ctx.args[0], ctx.arg_const(1)
     lo, hi = ctx.lower.ranges[ctx.node.args[0]]
@@ -215,10 +215,20 @@ def pow_rule(ctx: NodeCtx) -> Stat:
             or (lo == -math.inf and hi == math.inf) or (p != int(p) and lo < 0.0)
             or (p == int(p) and power_of_known(ctx, ctx.node.args[0], int(p)) is not None)):
         return st  # (x^2 needs only X's mean and variance, which it has; known rows are exact)
-    cl = clamped_moments(x, lo, hi, lambda y: y.ap("pow", p))
-    # the unbounded Gaussian where it has (almost) no mass outside, or where the fit failed
-    failed = cl.mean.ap("ne", cl.mean).ap("or", cl.var.ap("ne", cl.var))
-    keep = (outside_mass(x, lo, hi) < CLAMP_TINY).ap("or", failed)
-    return Stat(where(keep, st.mean, cl.mean), where(keep, st.v, cl.var))
+    cl = clamped_mean(x, lo, hi, lambda y: y.ap("pow", p))
+    # The unbounded Gaussian where it is CLAMP_CLEAR sigmas clear of both ends (no erfc to
+    # test that), or where the fit failed.
+    # Everything of the model feeds one select, on a condition tested first, so that the C
+    # backend computes it only where it is used; the variance is the Gaussian one capped by
+    # what a value in pow's range with that mean can have (Bhatia-Davis), which reads the
+    # model through that select only.
+    inside = clear_of(x, lo, hi)
+    mean = where(inside, st.mean, where(cl.ap("ne", cl), st.mean, cl))
+    rlo, rhi = ctx.lower.ranges[ctx.nid]
+    var = st.v if isinstance(st.v, F) else ctx.const(st.v)
+    if math.isfinite(rlo) and math.isfinite(rhi):
+        inner = fmin(fmax(mean, rlo), rhi)
+        var = where(inside, var, fmin(var, (inner - rlo) * (rhi - inner)))
+    return Stat(mean, var)
 
 

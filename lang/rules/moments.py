@@ -35,19 +35,18 @@ CLAMP_POINTS = 12  # Gauss-Legendre points over the part of the footprint inside
 CLAMP_SIGMAS = 6.0  # ... which is cut at m +- CLAMP_SIGMAS s
 CLAMP_NEWTON = 5  # Newton steps that fit (m, s) to X's mean and variance
 BHATIA_DAVIS_SHARE = 0.99  # of the largest variance a value in [lo, hi] with that mean can have
-CLAMP_TINY = 1e-9  # a Gaussian with less mass than this outside [lo, hi] keeps its own moments
+CLAMP_CLEAR = 6.0  # a Gaussian this many sigmas inside [lo, hi] keeps its own moments
 _GL_X, _GL_W = (tuple(float(v) for v in a) for a in np.polynomial.legendre.leggauss(CLAMP_POINTS))
 
 
-def outside_mass(x: Stat, lo: float, hi: float) -> F:
-    """The mass of N(mu, v) outside [lo, hi] (X's own Gaussian model)."""
-    s = fmax(x.sigma, 1e-300)
-    out = x.mean.lift(0.0)
-    if lo > -math.inf:
-        out = out + Phi((lo - x.mean) / s)
-    if hi < math.inf:
-        out = out + Phi((x.mean - hi) / s)
-    return out
+def clear_of(x: Stat, lo: float, hi: float) -> F:
+    """Whether X's Gaussian lies CLAMP_CLEAR sigmas inside [lo, hi] (less than 2e-9 of its
+    mass outside); a mean in range with no spread is clear."""
+    ok = None
+    for gap in ([x.mean - lo] if lo > -math.inf else []) + ([hi - x.mean] if hi < math.inf else []):
+        c = gap >= CLAMP_CLEAR * x.sigma
+        ok = c if ok is None else ok.ap("and", c)
+    return ok
 
 
 def _clamp_shifted(m: F, s: F, lo: float, hi: float) -> tuple:
@@ -99,11 +98,11 @@ def _fit_clamp(x: Stat, lo: float, hi: float) -> tuple[F, F, list]:
     return m, s, _clamp_shifted(m, s, lo, hi)[3]
 
 
-def clamped_moments(x: Stat, lo: float, hi: float, f) -> Stat:
-    """E and Var of f(X) for X in [lo, hi] modelled as clamp(Y, lo, hi), Y ~ N(m, s^2), with
-    (m, s) fitted so that the clamp has X's mean and variance (_fit_clamp): the point masses at the bounds plus Gauss-Legendre over the
-    footprint's part inside the range (docs/smoothing.md#ranges-every-rule-stays-inside-its-nodes-range).
-    `f` maps an F to an F. Var is taken about f(m), so a flat f does not cancel."""
+def clamped_mean(x: Stat, lo: float, hi: float, f) -> F:
+    """E[f(X)] for X in [lo, hi] modelled as clamp(Y, lo, hi), Y ~ N(m, s^2), with (m, s)
+    fitted so that the clamp has X's mean and variance (_fit_clamp): the point masses at the
+    bounds plus Gauss-Legendre over the footprint's part inside the range (docs/smoothing.md#pow).
+    `f` maps an F to an F; the sum is taken about f at the clamped centre."""
     m, s, masses = _fit_clamp(x, lo, hi)
     u = m - CLAMP_SIGMAS * s
     w = m + CLAMP_SIGMAS * s
@@ -119,16 +118,13 @@ def clamped_moments(x: Stat, lo: float, hi: float, f) -> Stat:
     if hi < math.inf:
         centre = fmin(centre, hi)
     centre = f(centre)  # f at the footprint's centre, inside [lo, hi]
-    d1, d2 = m.lift(0.0), m.lift(0.0)
+    d1 = m.lift(0.0)
     for wt, bound in masses:
-        d = f(m.lift(bound)) - centre
-        d1, d2 = d1 + wt * d, d2 + wt * d * d
+        d1 = d1 + wt * (f(m.lift(bound)) - centre)
     for xi, wi in zip(_GL_X, _GL_W):
         y = mid + half * xi
-        g = half * wi * phi((y - m) / s) / s
-        d = f(y) - centre
-        d1, d2 = d1 + g * d, d2 + g * d * d
-    return Stat(centre + d1, fmax(d2 - d1 * d1, 0.0))
+        d1 = d1 + half * wi * phi((y - m) / s) / s * (f(y) - centre)
+    return centre + d1
 
 
 # ---- powers and log: the scale-free series ---------------------------------------------------

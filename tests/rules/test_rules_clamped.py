@@ -1,4 +1,4 @@
-"""The clamped-Gaussian model of a bounded base (lang/rules/moments.py `clamped_moments`, used
+"""The clamped-Gaussian model of a bounded base (lang/rules/moments.py `clamped_mean`, used
 by the gaussian pow rule where the base's static range is bounded): against quadrature of a
 clamped Gaussian (the model's own case), on a specular-like max(cos t, 0)^25 (not its case:
 it must do no worse than the unbounded Gaussian, and far better where that one explodes),
@@ -29,12 +29,12 @@ def smoothed(src, sigma, at, bounded=True):
     if bounded:
         sm = lower(dag, Schedule.uniform("gaussian"), {"x": sigma})
     else:
-        tiny = gaussian_piecewise.CLAMP_TINY
-        gaussian_piecewise.CLAMP_TINY = 2.0  # every outside mass counts as negligible
+        clear = gaussian_piecewise.clear_of
+        gaussian_piecewise.clear_of = lambda x, lo, hi: x.mean.lift(1.0) > 0.0  # always clear
         try:
             sm = lower(dag, Schedule.uniform("gaussian"), {"x": sigma})
         finally:
-            gaussian_piecewise.CLAMP_TINY = tiny
+            gaussian_piecewise.clear_of = clear
     return evaluate(sm.dag, {"x": np.asarray(at, dtype=float)}), sm
 
 
@@ -44,16 +44,19 @@ def smoothed(src, sigma, at, bounded=True):
 def test_a_clamped_gaussian_base(p, sigma, tol):
     """pow(clamp(x, 0, 1), p), x ~ N(m, sigma^2): the clamp rule's moments are refitted to a
     clamped Gaussian and integrated; E within `tol` of quadrature (sigma = 1 is a footprint as
-    wide as the range), Var within 2 tol."""
+    wide as the range). Var is the Gaussian one capped by Bhatia-Davis at that mean: never
+    further from the truth than the Gaussian's (range-capped) variance by more than `tol`."""
     means = np.array([-3.0, 0.0, 0.5, 0.9, 1.0, 1.2, 5.0])
-    out, _ = smoothed(f"float main(float x) {{ return pow(clamp(x, 0.0, 1.0), {p}); }}",
-                      sigma, means)
+    src = f"float main(float x) {{ return pow(clamp(x, 0.0, 1.0), {p}); }}"
+    out, _ = smoothed(src, sigma, means)
+    old, _ = smoothed(src, sigma, means, bounded=False)
     for k, m in enumerate(means):
         vals = np.clip(m + sigma * Z, 0.0, 1.0) ** p
         e = (W * vals).sum()
         v = (W * (vals - e) ** 2).sum()
         assert abs(out[0, k] - e) <= tol, (m, out[0, k], e)
-        assert abs(out[1, k] - v) <= 2 * tol, (m, out[1, k], v)
+        assert out[1, k] <= out[0, k] * (1.0 - out[0, k]) + 1e-12  # (the range is rounded out)
+        assert abs(out[1, k] - v) <= abs(old[1, k] - v) + tol, (m, out[1, k], v)
 
 
 def test_inside_the_range_the_exact_gaussian_moments_stay():
