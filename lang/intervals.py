@@ -114,6 +114,13 @@ def abs_(a: Interval) -> Interval:
     return (0.0, max(-a[0], a[1]))
 
 
+def square(a: Interval) -> Interval:
+    """x * x for one x: never below 0 (rounding cannot make a square negative)."""
+    m = abs_(a)
+    lo, hi = mul(m, m)
+    return (max(lo, 0.0), hi)
+
+
 def sign(a: Interval) -> Interval:
     return (-1.0 if a[0] < 0.0 else 0.0 if a[0] == 0.0 else 1.0,
             1.0 if a[1] > 0.0 else 0.0 if a[1] == 0.0 else -1.0)

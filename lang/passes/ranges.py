@@ -32,7 +32,10 @@ def ranges(dag: Dag, inputs: Mapping[str, I.Interval] | None = None) -> dict[Nod
             out[nid] = inputs.get(node.attrs[0], I.ALL)
             continue
         rng = OPS[node.op].rng
-        r = I.ALL if rng is None else rng(*(out[a] for a in node.args))
+        if node.op == "mul" and node.args[0] == node.args[1]:
+            r = I.square(out[node.args[0]])  # x * x is never negative
+        else:
+            r = I.ALL if rng is None else rng(*(out[a] for a in node.args))
         out[nid] = _meet(r, vec.visit(nid, node))
     return out
 

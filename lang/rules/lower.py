@@ -256,7 +256,7 @@ class Lowerer:
         users = {a for nid, node in self.dag.nodes.items() if nid not in inside for a in node.args}
         needed = [nid for nid in members if nid in users or nid in self.dag.outputs]
         random = {a for a in self.dag.nodes if a in self.stats and self.stats[a].random}
-        body, externals, flags, key = build_region(self.dag, members, needed, random)
+        body, externals, flags, key = build_region(self.dag, members, needed, random, self.ranges)
         n = int(self.schedule.choice(members[0])[0].param("n", "8"))
         b = self.b
         args = []

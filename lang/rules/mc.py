@@ -8,6 +8,8 @@ sample, and return each needed output's sample mean and variance.
 from __future__ import annotations
 
 import hashlib
+import math
+from typing import Mapping
 
 from ..dag import Dag, DagBuilder, NodeId
 
@@ -82,10 +84,13 @@ def _merge(g: int, into: int, unit: dict, reach: dict, members: dict) -> None:
             reach[w] = (r & ~bit) | into_bit | reach[into]
 
 
-def build_region(dag: Dag, members: list[NodeId], needed: list[NodeId], random: set[NodeId]):
+def build_region(dag: Dag, members: list[NodeId], needed: list[NodeId], random: set[NodeId],
+                 ranges: Mapping[NodeId, tuple[float, float]] | None = None):
     """The group's body as a DAG over placeholder inputs: ("#in", j) for the j-th random
-    external input (sampled from its mean and variance), ("#det", j) for a deterministic one
-    (used as it is); constants are copied in, so they fold.
+    external input (sampled from its mean and variance, then clamped to the node's static
+    range in `ranges`: a sample of a square is never negative, so a sqrt of a sum of squares
+    is not NaN), ("#det", j) for a deterministic one (used as it is); constants are copied in,
+    so they fold.
 
     Returns (body, external input ids in order, their random flags, region key)."""
     b = DagBuilder()
@@ -106,7 +111,14 @@ def build_region(dag: Dag, members: list[NodeId], needed: list[NodeId], random: 
             if a not in externals:
                 externals.append(a)
             j = externals.index(a)
-            args.append(b.input("#in" if a in random else "#det", j, src.kind))
+            x = b.input("#in" if a in random else "#det", j, src.kind)
+            lo, hi = (ranges or {}).get(a, (-math.inf, math.inf))
+            if a in random and src.kind == "f":
+                if lo > -math.inf:
+                    x = b.apply("max", [x, b.const(lo, "f")])
+                if hi < math.inf:
+                    x = b.apply("min", [x, b.const(hi, "f")])
+            args.append(x)
         local[nid] = b.apply(node.op, args, dag.spans.get(nid))  # spans: for --debug-nan
     outs = tuple(local[n] for n in needed)
     body = b.finish([], outs, None, "region", None)
