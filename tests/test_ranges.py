@@ -138,7 +138,8 @@ def test_normalize_gives_unit_components_and_cauchy_schwarz_bounds_dots():
     assert out_range(head + n + v + "return dot(N, V); }") == pytest.approx((-1.0, 1.0))
     # a folded constant lane (the saddle's normal has y = -1)
     c = "vec3 C = normalize(vec3(x, -1.0, z));\n"
-    assert out_range(head + c + "return C.y; }") == pytest.approx((-1.0, 1.0))
+    # (-1 / sqrt(x*x + 1 + z*z): the squares are never negative, so it is in [-1, 0])
+    assert out_range(head + c + "return C.y; }") == pytest.approx((-1.0, 0.0))
     assert out_range(head + c + "return dot(C, vec3(0.6, 0.0, 0.8)); }")[1] == pytest.approx(1.0)
     # not a unit vector: x / sqrt(y*y + z*z) is unbounded
     assert out_range(head + "return x / sqrt(y * y + z * z); }") == (-math.inf, math.inf)
