@@ -135,15 +135,29 @@ for _name, _kernel in (("gaussian", "box"), ("box", "box"), ("tent", "tent")):
     rule(_name, "div", params=RHO_PARAM)(_division(_kernel))
 
 
-def _theta(ctx: NodeCtx) -> F:
+def _theta(ctx: NodeCtx, lhs: Stat, rhs: Stat, cov) -> F:
     """sd of B - A: sqrt(v_a + v_b - 2c)."""
-    lhs, rhs = ctx.args[0], ctx.args[1]
     var = lhs.v + rhs.v
-    cov = ctx.cov(0, 1)
     if not is_zero(cov):
         var = var - 2.0 * cov
     var = var if isinstance(var, F) else ctx.const(var)
     return sqrt(fmax(var, 0.0))
+
+
+def _margin(ctx: NodeCtx, op: str, lhs: Stat, rhs: Stat, cov) -> tuple[F, F, F, F, F]:
+    """`lhs op rhs` as a Gaussian margin g = MARGIN_SIGN[op] (lhs - rhs), true where g > 0:
+    (theta = sd(g), theta made safe to divide by, z = mu_g / theta, P(g > 0), P(g < 0), the
+    last two as Phi(z) and Phi(-z) so neither tail loses precision). theta = 0 is the plain
+    comparison (ties included)."""
+    theta = _theta(ctx, lhs, rhs, cov)
+    diff = lhs.mean - rhs.mean if MARGIN_SIGN[op] > 0 else rhs.mean - lhs.mean
+    plain = lhs.mean.ap(op, rhs.mean)
+    live = theta > 0.0
+    safe = where(live, theta, 1.0)
+    z = diff / safe
+    p = where(live, Phi(z), where(plain, 1.0, 0.0))
+    q = where(live, Phi(-z), where(plain, 0.0, 1.0))
+    return theta, safe, z, p, q
 
 
 def bernoulli(p: F) -> Stat:
@@ -156,12 +170,7 @@ def compare(ctx: NodeCtx) -> Stat:
     """P(A < B) = Phi((mu_b - mu_a)/theta), theta = sd(B - A); Var = P(1 - P), written
     Phi(d) Phi(-d) so neither tail loses precision. theta = 0 is the plain comparison."""
     lhs, rhs = ctx.args
-    theta = _theta(ctx)
-    diff = rhs.mean - lhs.mean if ctx.node.op in ("lt", "le") else lhs.mean - rhs.mean
-    plain = lhs.mean.ap(ctx.node.op, rhs.mean)
-    d = diff / where(theta > 0.0, theta, 1.0)
-    p = where(theta > 0.0, Phi(d), where(plain, 1.0, 0.0))
-    q = where(theta > 0.0, Phi(-d), where(plain, 0.0, 1.0))
+    _, _, _, p, q = _margin(ctx, ctx.node.op, lhs, rhs, ctx.cov(0, 1))
     return Stat(p, p * q)
 
 
@@ -229,13 +238,8 @@ def stein_select(ctx: NodeCtx) -> tuple[F, F, F] | None:
     if not (sa.random or sb.random):
         return None
     sign = MARGIN_SIGN[cnode.op]
-    mu_g = sa.mean - sb.mean if sign > 0 else sb.mean - sa.mean
-    v_g = sa.v + sb.v
-    c_ab = low.node_cov(ia, sa, ib, sb, rho, (cid, 0, 1))
-    if not is_zero(c_ab):
-        v_g = v_g - 2.0 * c_ab
-    v_g = fmax(v_g if isinstance(v_g, F) else ctx.const(v_g), 0.0)
-    s_g = sqrt(v_g)
+    s_g, safe, z, p, q = _margin(ctx, cnode.op, sa, sb, low.node_cov(ia, sa, ib, sb, rho,
+                                                                       (cid, 0, 1)))
     covs = []
     for k in (1, 2):
         side_id, side = ctx.node.args[k], ctx.args[k]
@@ -252,13 +256,7 @@ def stein_select(ctx: NodeCtx) -> tuple[F, F, F] | None:
         covs.append(c)
     c_a, c_b = covs
     then, other = ctx.args[1], ctx.args[2]
-    live = v_g > 0.0
-    safe = where(live, s_g, 1.0)
-    z = mu_g / safe
-    plain = sa.mean.ap(cnode.op, sb.mean)  # sigma_g = 0: the comparison itself (ties too)
-    p = where(live, Phi(z), where(plain, 1.0, 0.0))
-    q = where(live, Phi(-z), where(plain, 0.0, 1.0))
-    k = where(live, phi(z) / safe, 0.0)
+    k = where(s_g > 0.0, phi(z) / safe, 0.0)
     gap = then.mean - other.mean
     mean = other.mean + p * gap
     var = p * then.v + q * other.v + p * q * gap * gap
@@ -281,7 +279,7 @@ def minmax(ctx: NodeCtx) -> Stat:
     """Clark's exact first two moments of max of two correlated Gaussians; min(A, B) =
     -max(-A, -B). A constant operand is the sigma_B = 0 case."""
     lhs, rhs = ctx.args
-    theta = _theta(ctx)
+    theta = _theta(ctx, lhs, rhs, ctx.cov(0, 1))
     if ctx.node.op == "max":
         return clark_max(ctx, lhs, rhs, theta)
     m = clark_max(ctx, Stat(-lhs.mean, lhs.var), Stat(-rhs.mean, rhs.var), theta)
