@@ -130,6 +130,16 @@ def fmin(a: F, b: F | float) -> F:
     return a.ap("min", b)
 
 
+def clip(x: F, lo: float, hi: float) -> F:
+    """x brought into [lo, hi] (max with lo, then min with hi; an infinite bound is left out,
+    and a NaN x stays NaN: max and min keep their first operand)."""
+    if lo > -math.inf:
+        x = fmax(x, lo)
+    if hi < math.inf:
+        x = fmin(x, hi)
+    return x
+
+
 def Phi(z: F) -> F:
     """Standard normal CDF, as erfc so the upper tail keeps its precision."""
     return 0.5 * erfc(-z * (1.0 / SQRT2))

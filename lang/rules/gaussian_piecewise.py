@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from ..frag import F, Phi, cos, exp, fmax, fmin, phi, sin, where
+from ..frag import F, Phi, clip, cos, exp, fmax, fmin, phi, sin, where
 from .moments import (RHO_PARAM, clamped_mean, clark_max, clear_of,
                       power_moments, power_of_known, zero_divisor_limit)
 from .pieces import piece_moments
@@ -227,7 +227,7 @@ def pow_rule(ctx: NodeCtx) -> Stat:
     rlo, rhi = ctx.lower.ranges[ctx.nid]
     var = st.v if isinstance(st.v, F) else ctx.const(st.v)
     if math.isfinite(rlo) and math.isfinite(rhi):
-        inner = fmin(fmax(mean, rlo), rhi)
+        inner = clip(mean, rlo, rhi)
         var = where(inside, var, fmin(var, (inner - rlo) * (rhi - inner)))
     return Stat(mean, var)
 

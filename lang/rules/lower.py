@@ -22,7 +22,7 @@ from .. import patterns
 from ..binding import checked_sigmas, random_nodes
 from ..dag import Dag, DagBuilder, Node, NodeId
 from ..diagnostics import CompileError, Diagnostic, InternalError, Note
-from ..frag import F, add, fmax, fmin, mul, sqrt, where
+from ..frag import F, add, clip, fmax, fmin, mul, sqrt, where
 from ..passes.ad import gradients
 from ..passes.ranges import ranges
 from . import registry
@@ -301,12 +301,7 @@ class Lowerer:
         lo, hi = self.ranges[nid]
         if (lo == -math.inf and hi == math.inf) or self.b.node(st.mean.id).kind == "b":
             return st
-        mean = st.mean
-        if st.mean.id != nid:
-            if lo > -math.inf:
-                mean = fmax(mean, lo)
-            if hi < math.inf:
-                mean = fmin(mean, hi)
+        mean = st.mean if st.mean.id == nid else clip(st.mean, lo, hi)
         var = st.var
         if var is not None and lo > -math.inf and hi < math.inf:
             half = 0.5 * (hi - lo)

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from ..frag import F, Phi, cos, exp, expm1, fmax, fmin, phi, sin, sqrt, where
+from ..frag import F, Phi, clip, cos, exp, expm1, fmax, fmin, phi, sin, sqrt, where
 from ..frag import mul as fmul
 from .registry import RHO
 from .series import horner_t2, kernel_moment, log_series, power_series
@@ -82,7 +82,7 @@ def _fit_clamp(x: Stat, lo: float, hi: float) -> tuple[F, F, list]:
     if lo > -math.inf and hi < math.inf:
         # a value in [lo, hi] with mean mx has Var <= (mx - lo)(hi - mx) (Bhatia-Davis); a
         # rule's moments past that have no clamped Gaussian: take the nearest one that is
-        inner = fmin(fmax(mx, lo), hi)
+        inner = clip(mx, lo, hi)
         vx = fmin(vx, BHATIA_DAVIS_SHARE * (inner - lo) * (hi - inner))
     sx = fmax(sqrt(vx), 1e-300)
     m, s = mx, sx
@@ -104,20 +104,11 @@ def clamped_mean(x: Stat, lo: float, hi: float, f) -> F:
     bounds plus Gauss-Legendre over the footprint's part inside the range (docs/smoothing.md#pow).
     `f` maps an F to an F; the sum is taken about f at the clamped centre."""
     m, s, masses = _fit_clamp(x, lo, hi)
-    u = m - CLAMP_SIGMAS * s
-    w = m + CLAMP_SIGMAS * s
-    if lo > -math.inf:
-        u = fmax(u, lo)
-    if hi < math.inf:
-        w = fmin(w, hi)
+    u = clip(m - CLAMP_SIGMAS * s, lo, math.inf)
+    w = clip(m + CLAMP_SIGMAS * s, -math.inf, hi)
     half = fmax(0.5 * (w - u), 0.0)
     mid = 0.5 * (w + u)
-    centre = m
-    if lo > -math.inf:
-        centre = fmax(centre, lo)
-    if hi < math.inf:
-        centre = fmin(centre, hi)
-    centre = f(centre)  # f at the footprint's centre, inside [lo, hi]
+    centre = f(clip(m, lo, hi))  # f at the footprint's centre, inside [lo, hi]
     d1 = m.lift(0.0)
     for wt, bound in masses:
         d1 = d1 + wt * (f(m.lift(bound)) - centre)
