@@ -131,11 +131,9 @@ def measure(c: dict, links: Path, frames: int, image: Path, cache: Path) -> dict
 
 def commit_of(rev: str) -> str:
     if rev == "worktree":
-        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
-                              capture_output=True, text=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "lang",
-                                "backend_c", "render"], capture_output=True, text=True).stdout
-        return head + ("+dirty" if dirty.strip() else "")
+        from shd_tuner.machine import commit
+
+        return commit()
     return subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", rev],
                           capture_output=True, text=True, check=True).stdout.strip()
 
@@ -252,13 +250,9 @@ def write(args, revs: list[str], rows: list[dict], commits: dict, started: str) 
 
 
 def machine() -> str:
-    cpu = ""
-    try:
-        cpu = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
-                   if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    return f"{cpu or platform.processor()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    from shd_tuner.machine import cpu_model
+
+    return f"{cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
 if __name__ == "__main__":

@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -74,10 +72,9 @@ def main() -> int:
     rows = {}
     rules = tuple(a.rule) or RULES
     started = time.time()
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True, cwd=ROOT).stdout.strip()
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                           capture_output=True, text=True, cwd=ROOT).stdout.strip()
+    from shd_tuner.machine import commit, cpu_model
+
+    at = commit()
     for sh in a.shader or SHADERS:
         for g in GEOMETRIES:
             for par in PARALLAX:
@@ -89,9 +86,9 @@ def main() -> int:
     a.output.mkdir(parents=True, exist_ok=True)
     meta = {"command": f"python bench/uniform_rules.py -o {a.output} --stride {a.stride} "
                        f"--samples {a.samples}" + "".join(f" --shader {x}" for x in a.shader)
-                       + "".join(f" --rule {r}" for r in a.rule), "commit": commit + ("+dirty" if dirty else ""),
+                       + "".join(f" --rule {r}" for r in a.rule), "commit": at,
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-            "machine": f"{platform.processor() or platform.machine()}"}
+            "machine": cpu_model()}
     (a.output / "uniform_rules.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
     lines = ["# Every uniform rule on every combination", "",
              f"Command: `{meta['command']}` at commit {meta['commit']}, {meta['date']}. "
