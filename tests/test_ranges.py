@@ -182,3 +182,36 @@ def test_gaussian_means_stay_inside_the_range_where_the_rule_alone_blows_up():
     finally:
         Lowerer._in_range = orig
     assert np.nanmax(raw) > top
+
+
+def test_a_rotation_keeps_the_length_of_what_it_turns():
+    """(p c - q s)^2 + (p s + q c)^2 = p^2 + q^2 for c, s the cosine and sine of one angle:
+    with q = 3 the length is at least 3, also when the rotation is written with negations
+    (Ry's -p sin + q cos) or applied twice (a camera's pitch, then its yaw)."""
+    head = "float main(float p, float q, float a, float b) {\n"
+    one = "vec2 v = vec2(p * cos(a) - 3.0 * sin(a), p * sin(a) + 3.0 * cos(a));\n"
+    assert out_range(head + one + "return length(v); }")[0] == pytest.approx(3.0)
+    neg = "vec2 v = vec2(p * cos(a) + 3.0 * sin(a), -p * sin(a) + 3.0 * cos(a));\n"
+    assert out_range(head + neg + "return length(v); }")[0] == pytest.approx(3.0)
+    twice = ("vec3 d = vec3(p, q * cos(a) - 3.0 * sin(a), q * sin(a) + 3.0 * cos(a));\n"
+             "vec3 e = vec3(d.x * cos(b) + d.z * sin(b), d.y, -d.x * sin(b) + d.z * cos(b));\n")
+    assert out_range(head + twice + "return length(e); }")[0] == pytest.approx(3.0)
+    # the cross terms do not cancel (both +): no rotation, no bound
+    wrong = "vec2 v = vec2(p * cos(a) + 3.0 * sin(a), p * sin(a) + 3.0 * cos(a));\n"
+    assert out_range(head + wrong + "return length(v); }")[0] == 0.0
+    # two different angles: no rotation either
+    mixed = "vec2 v = vec2(p * cos(a) - 3.0 * sin(a), p * sin(b) + 3.0 * cos(b));\n"
+    assert out_range(head + mixed + "return length(v); }")[0] == 0.0
+
+
+@pytest.mark.parametrize("geometry", ["plane", "sphere", "saddle"])
+def test_every_cameras_ray_is_at_least_half_the_image_width_long(geometry):
+    """The unnormalised ray (x - W/2, y +- ..., +-W/2), turned by the camera: the static range
+    of its length starts at W/2 = 240, so a Monte-Carlo group that samples that length from a
+    wide smoothed marginal divides by at least 240, never by 0."""
+    from shd_lang.scene import Scene, compile_scene
+
+    dag, _ = compile_scene(str(EXAMPLES / "checkerboard.shd"), Scene(geometry, "none"))
+    r = ranges(dag)
+    lows = [r[nid][0] for nid, node in dag.nodes.items() if node.op == "sqrt"]
+    assert max(lows) == pytest.approx(240.0)

@@ -34,6 +34,10 @@ def ranges(dag: Dag, inputs: Mapping[str, I.Interval] | None = None) -> dict[Nod
         rng = OPS[node.op].rng
         if node.op == "mul" and node.args[0] == node.args[1]:
             r = I.square(out[node.args[0]])  # x * x is never negative
+        elif node.op == "add" and (terms := _unrotated_squares(dag, nid)) is not None:
+            r = I.point(0.0)  # a sum of squares, some of them rotated pairs: see below
+            for t in terms:
+                r = I.add(r, I.square(out[t]))
         else:
             r = I.ALL if rng is None else rng(*(out[a] for a in node.args))
         out[nid] = _meet(r, vec.visit(nid, node))
@@ -183,6 +187,74 @@ class _Vectors:
             self.comp[nid] = (rkey, lane, 1.0)
             self.norm[rkey] = math.sqrt(sum(c * c for c in lin[key].values()))
             return
+
+
+# ---- a 2-D rotation keeps length: (p c - q s)^2 + (p s + q c)^2 = p^2 + q^2 ------------------
+def _unrotated_squares(dag: Dag, nid: NodeId) -> list[NodeId] | None:
+    """When `nid` is a sum of squares X1*X1 + X2*X2 + ... in which some pair (A, B) is
+    ±(p cos(th) ∓ q sin(th)), ±(p sin(th) ± q cos(th)) for one th, the signs such that the
+    cross terms cancel (a camera turning a ray, once or twice): the nodes whose squares sum to
+    it with every such pair replaced by (p, q), repeatedly. Interval arithmetic alone cannot
+    see that cos^2 + sin^2 = 1 and would bound the sum below by 0. None when nothing turns."""
+    leaves: list = []
+    _sum_leaves(dag, nid, 1.0, leaves)
+    if len(leaves) < 2 or any(sign < 0 or dag.nodes[x].op != "mul"
+                              or dag.nodes[x].args[0] != dag.nodes[x].args[1]
+                              for sign, x in leaves):
+        return None
+    terms = [dag.nodes[x].args[0] for _, x in leaves]
+    turned = False
+    while True:
+        pair = next(((i, j, pq) for i in range(len(terms)) for j in range(len(terms))
+                     if i != j and (pq := _rotated_pair(dag, terms[i], terms[j]))), None)
+        if pair is None:
+            return terms if turned else None
+        i, j, pq = pair
+        terms = [t for k, t in enumerate(terms) if k not in (i, j)] + list(pq)
+        turned = True
+
+
+def _rotated_pair(dag: Dag, a: NodeId, b: NodeId) -> tuple[NodeId, NodeId] | None:
+    """(p, q) when a = ±(p cos(th) + ε q sin(th)) and b = ±(p sin(th) + ε' q cos(th)) with the
+    cross terms of a^2 + b^2 cancelling."""
+    fa, fb = _trig_form(dag, a), _trig_form(dag, b)
+    if fa is None or fb is None or fa[0] != fb[0]:
+        return None
+    (pa, sa), (qa, ta) = fa[1]["cos"], fa[1]["sin"]
+    (qb, tb), (pb, sb) = fb[1]["cos"], fb[1]["sin"]
+    if pa == pb and qa == qb and sa * ta == -(sb * tb):
+        return pa, qa
+    return None
+
+
+def _trig_form(dag: Dag, nid: NodeId):
+    """(th, {"cos": (coefficient, sign), "sin": (coefficient, sign)}) when the node is
+    ±(u cos(th) ± v sin(th)), the products in either order; else None."""
+    sign = 1.0
+    node = dag.nodes[nid]
+    while node.op == "neg":
+        sign, node = -sign, dag.nodes[node.args[0]]
+    if node.op not in ("add", "sub"):
+        return None
+    form, theta = {}, None
+    for k, term in enumerate(node.args):
+        t, tsign = dag.nodes[term], -1.0 if k == 1 and node.op == "sub" else 1.0
+        while t.op == "neg":
+            t, tsign = dag.nodes[t.args[0]], -tsign
+        if t.op != "mul":
+            return None
+        trig = [i for i, a in enumerate(t.args) if dag.nodes[a].op in ("cos", "sin")]
+        if not trig:
+            return None
+        i = trig[0]
+        f = dag.nodes[t.args[i]]
+        if theta not in (None, f.args[0]) or f.op in form:
+            return None
+        theta, coef = f.args[0], t.args[1 - i]
+        while dag.nodes[coef].op == "neg":
+            coef, tsign = dag.nodes[coef].args[0], -tsign
+        form[f.op] = (coef, sign * tsign)
+    return (theta, form) if len(form) == 2 else None
 
 
 def _sum_leaves(dag: Dag, nid: NodeId, sign: float, out: list, depth: int = 0) -> None:
