@@ -8,10 +8,11 @@ sample, and return each needed output's sample mean and variance.
 from __future__ import annotations
 
 import hashlib
-import math
 from typing import Mapping
 
-from ..dag import Dag, DagBuilder, NodeId
+from .. import intervals as I
+from ..dag import Dag, DagBuilder, Node, NodeId
+from ..ops import OPS
 
 
 def mc_groups(dag: Dag, mc_n: dict[NodeId, int]) -> dict[NodeId, int]:
@@ -84,20 +85,49 @@ def _merge(g: int, into: int, unit: dict, reach: dict, members: dict) -> None:
             reach[w] = (r & ~bit) | into_bit | reach[into]
 
 
+def _arithmetic_range(dag: Dag, node, ranges) -> I.Interval:
+    """The node's interval from its arguments' by its op's `rng` alone."""
+    if node.op == "mul" and node.args[0] == node.args[1]:
+        return I.square(ranges[node.args[0]])  # x * x: never negative in floating point too
+    rng = OPS[node.op].rng
+    return I.ALL if rng is None else rng(*(ranges[a] for a in node.args))
+
+
+def _keep_range(b: DagBuilder, x: NodeId, want: I.Interval, have: I.Interval) -> NodeId:
+    """x clamped to the bounds of `want` that are tighter than `have`."""
+    lo, hi = want
+    if lo > have[0]:
+        x = b.apply("max", [x, b.const(lo, "f")])
+    if hi < have[1]:
+        x = b.apply("min", [x, b.const(hi, "f")])
+    return x
+
+
 def build_region(dag: Dag, members: list[NodeId], needed: list[NodeId], random: set[NodeId],
                  ranges: Mapping[NodeId, tuple[float, float]] | None = None):
     """The group's body as a DAG over placeholder inputs: ("#in", j) for the j-th random
-    external input (sampled from its mean and variance, then clamped to the node's static
-    range in `ranges`: a sample of a square is never negative, so a sqrt of a sum of squares
-    is not NaN), ("#det", j) for a deterministic one (used as it is); constants are copied in,
-    so they fold.
+    external input (sampled from its mean and variance), ("#det", j) for a deterministic one
+    (used as it is); constants are copied in, so they fold.
+
+    The inputs are sampled each from its own marginal, so jointly they can be what the
+    program never computes (a dot product of a reflected vector's sampled components far above
+    the vector's length; a sampled square below 0). With `ranges` (each node's static
+    interval), a sampled input is clamped to its node's range, and so is a member whose range
+    is tighter than interval arithmetic gives from its arguments' ranges (what normalize,
+    Cauchy-Schwarz, reflection and rotation imply, lang/passes/ranges.py): the body's values
+    stay where the program's can be, and a pow(max(R.V, 0), 50) of them stays finite. A group
+    whose random inputs are all the program's own inputs (supersampling) samples them
+    jointly: its members need no clamp and get none.
 
     Returns (body, external input ids in order, their random flags, region key)."""
     b = DagBuilder()
     local: dict[NodeId, NodeId] = {}
     externals: list[NodeId] = []
     inside = set(members)
-    for nid in members:  # members are in topological order
+    # samples of the program's own inputs are jointly what the program sees: nothing to keep
+    joint = all(dag.nodes[a].op == "input" for m in members for a in dag.nodes[m].args
+                if a not in inside and a in random)
+    for nid in members:  # members are in topological order (see the doc on ranges)
         node = dag.nodes[nid]
         args = []
         for a in node.args:
@@ -112,16 +142,20 @@ def build_region(dag: Dag, members: list[NodeId], needed: list[NodeId], random: 
                 externals.append(a)
             j = externals.index(a)
             x = b.input("#in" if a in random else "#det", j, src.kind)
-            lo, hi = (ranges or {}).get(a, (-math.inf, math.inf))
-            if a in random and src.kind == "f":
-                if lo > -math.inf:
-                    x = b.apply("max", [x, b.const(lo, "f")])
-                if hi < math.inf:
-                    x = b.apply("min", [x, b.const(hi, "f")])
+            if a in random and src.kind == "f" and ranges:
+                x = _keep_range(b, x, ranges[a], I.ALL)
             args.append(x)
-        local[nid] = b.apply(node.op, args, dag.spans.get(nid))  # spans: for --debug-nan
+        if node.attrs:  # a Monte-Carlo group or its moment (a presampled body: lang/presample.py)
+            x = b.add(Node(node.op, tuple(args), node.kind, node.attrs), dag.spans.get(nid))
+        else:
+            x = b.apply(node.op, args, dag.spans.get(nid))  # spans: for --debug-nan
+        if ranges and not joint and node.kind == "f":
+            x = _keep_range(b, x, ranges[nid], _arithmetic_range(dag, node, ranges))
+        local[nid] = x
     outs = tuple(local[n] for n in needed)
-    body = b.finish([], outs, None, "region", None)
+    nested = {node.attrs[0]: dag.regions[node.attrs[0]] for node in (dag.nodes[m] for m in members)
+              if OPS[node.op].group}
+    body = b.finish([], outs, None, "region", None, nested)
     flags = "".join("r" if a in random else "d" for a in externals)
     key = hashlib.blake2b(("|".join(body.nodes) + "->" + ",".join(outs) + ":" + flags).encode(),
                           digest_size=8).hexdigest()
