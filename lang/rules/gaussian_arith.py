@@ -124,7 +124,10 @@ def _division(kernel: str):
             zero = lhs.mean.ap("eq", 0.0)
             return Stat(where(zero, 0.0, lhs.mean * r.mean), where(zero, 0.0, lhs.mean * (lhs.mean * r.var)))
         cov_ab = ctx.cov(0, 1)
-        cov_ar = 0.0 if is_zero(cov_ab) else -cov_ab * sqrt(r.var) / rhs.sigma
+        # rho(A, R) = -rho(A, B): Cov(A, R) = -Cov(A, B) sd(R) / sd(B); where B's variance is 0
+        # at a point, so is Cov(A, B), and 0 / 0 is NaN: the covariance is 0 there
+        sd_b = rhs.sigma
+        cov_ar = 0.0 if is_zero(cov_ab) else where(sd_b > 0.0, -cov_ab * sqrt(r.var) / sd_b, 0.0)
         return product(lhs, r, cov_ar)
     div.__doc__ = (f"""A/B: a deterministic B scales (mu_a/b, v_a/b^2), exactly; otherwise A * R
     with R = 1/B by the adaptive {kernel} and rho(A, R) = -rho(A, B) (docs/smoothing.md#gaussian).""")
