@@ -148,6 +148,65 @@ def test_exact_keeps_its_secant_fallback_over_a_smoothed_argument():
     assert m[0] == 0.0 and np.isfinite(v[0])
 
 
+@pytest.mark.parametrize("rho", ["affine", "sampled"])
+def test_a_division_by_a_random_value_of_variance_zero_has_no_nan(rho):
+    """rho(A, 1/B) = -rho(A, B) scales Cov(A, B) by sd(1/B) / sd(B); where B is random but its
+    variance is 0 at a point (a Gaussian select far from its threshold: P = 0 exactly), so is
+    the covariance, and 0 / 0 was NaN (a zigzag/bumps variant: 523 NaN tuning points)."""
+    src = "float main(float x) { float b = select(x > 100.0, x, 2.0); return x / b; }"
+    dag = compile_source(src)
+    cfg = LowerConfig(sample_points={"x": np.linspace(-3.0, 3.0, 50)})
+    sm = lower(dag, Schedule.uniform(f"gaussian:rho={rho}"), {"x": 1.0}, cfg)
+    m, v = evaluate(sm.dag, {"x": np.array([0.0, 1.0])})
+    assert m.tolist() == [0.0, 0.5] and v.tolist() == [0.25, 0.25]
+
+
+def test_a_mixed_monte_carlo_group_keeps_its_members_in_their_ranges():
+    """A group that samples a smoothed node (here the length of normalize, under dorn, with
+    a huge variance) samples it from its marginal alone: x / length can then be anything, and
+    pow(max(N.x, 0), 50) overflows. Its members whose static range is tighter than interval
+    arithmetic of their arguments (N.x in [-1, 1]) are clamped to it, so the result stays in
+    [0, 1]; supersampling samples the inputs jointly and gets no clamp."""
+    from shd_lang.binding import Binding
+    from shd_lang.variant import Choice, variant
+
+    src = ("float main(float x, float y) { vec3 N = normalize(vec3(x, y, 0.01));\n"
+           "  return pow(max(N.x, 0.0), 50.0); }")
+    dag = compile_source(src)
+    sqrt = node_of(dag, "sqrt")
+    under = {sqrt}
+    todo = [sqrt]
+    while todo:
+        for a in dag.nodes[todo.pop()].args:
+            if a not in under and dag.nodes[a].op not in ("input", "const"):
+                under.add(a)
+                todo.append(a)
+    sched = Schedule(RuleChoice.parse("mc:8"), {nid: RuleChoice.parse("dorn") for nid in under})
+    binding = Binding(("x", "y"), (("x", (3.0,)), ("y", (3.0,))))
+    mixed = variant(dag, binding, Choice.smooth(sched))
+    (body,) = mixed.dag.regions.values()
+    clamps = [n for n in body.nodes.values() if n.op in ("min", "max")
+              and any(body.nodes[a].op == "const" and abs(abs(body.nodes[a].value) - 1.0) < 1e-12
+                      for a in n.args)]
+    assert len(clamps) >= 2  # N.x kept in [-1, 1]
+    pts = {"x": np.linspace(-0.5, 0.5, 64), "y": np.linspace(0.5, -0.5, 64)}
+    m = evaluate(mixed.dag, pts)[0]
+    assert np.all(np.isfinite(m)) and np.all((m >= 0.0) & (m <= 1.0))
+    (ss_body,) = variant(dag, binding, Choice.supersample(8)).dag.regions.values()
+    assert not [n for n in ss_body.nodes.values() if n.op == "min"]
+
+
+@pytest.mark.parametrize("k1,k2,sigma", [(0.3, 0.1, 0.1), (0.6, 0.2, 17.0), (1.1, 0.1, 0.1)])
+def test_a_delta_variance_that_cancels_is_never_below_zero(k1, k2, sigma):
+    """a - b with a = k1 x and b = (k2 x)(k1 / k2): rho = 1 under affine, va + vb - 2 cov
+    cancels to 0 and rounded to -2e-19 .. -3e-14 on these (a quadratic_sine/bumps variant took
+    sqrt of one such: 740 NaN tuning points)."""
+    src = f"float main(float x) {{ float a = x * {k1}; float b = (x * {k2}) * {k1 / k2!r};\n" \
+          "  return a - b; }"
+    _, var, _ = smooth(src, "exact:rho=affine", {"x": sigma}, x=0.0)
+    assert var[0] >= 0.0
+
+
 def test_var_x_minus_x_is_zero_and_x_plus_x_is_four_v():
     _, var, _ = smooth("float main(float x) { return x - x; }", "gaussian", {"x": 0.5}, x=1.0)
     assert var[0] == 0.0

@@ -27,6 +27,7 @@ def delta_variance(ctx: NodeCtx, partials: list) -> F:
     infinite there (sqrt, log, asin at the edge of the domain, 1/x^2 past the double range)
     and inf * 0 is NaN; d (d v) rather than (d d) v keeps d^2 v finite while it is."""
     terms = []
+    crossed = False  # a covariance term was added
     args = ctx.args
     for i, d in enumerate(partials):
         if args[i].random and not (isinstance(d, float) and d == 0.0):
@@ -44,6 +45,7 @@ def delta_variance(ctx: NodeCtx, partials: list) -> F:
                 continue
             c = ctx.cov(i, j)
             if not (isinstance(c, float) and c == 0.0):
+                crossed = True
                 if isinstance(di, float) and isinstance(dj, float):
                     terms.append(2.0 * di * dj * c)
                 else:
@@ -51,7 +53,9 @@ def delta_variance(ctx: NodeCtx, partials: list) -> F:
     total = ctx.const(0.0)
     for t in terms:
         total = total + t
-    return total
+    # with a covariance term, a variance that cancels to 0 (rho = -1) can round below it, and
+    # the next rule's sqrt of it is NaN (a quadratic_sine/bumps variant: 740 NaN tuning points)
+    return fmax(total, 0.0) if crossed else total
 
 
 _UNARY = [op for op in LANGUAGE_OPS if OPS[op].arity == 1 and op not in _BOOL_OPS]
