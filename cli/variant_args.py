@@ -67,6 +67,10 @@ def add_choice_options(p: argparse.ArgumentParser, supersample: bool = True) -> 
         p.add_argument("--supersample", type=int, metavar="N",
                        help="N-sample Gaussian supersampling of the pixel (sigma 0.5 px): the "
                        "whole program as one Monte-Carlo group")
+    p.add_argument("--presample", metavar="N:SHARE",
+                   help="with --rule or --schedule: smooth at the footprint's variance times "
+                   "1 - SHARE and average that over N pattern samples at the variance times "
+                   "SHARE (0 < SHARE < 1), e.g. 4:0.5 (docs/smoothing.md#presampling)")
     p.add_argument("--ss-pattern", choices=PATTERNS, default=DEFAULT_PATTERN,
                    help="how --supersample and mc:N rules draw their samples: a fixed pattern "
                    "computed at compile time and decorrelated per point (lattice, the default; "
@@ -131,15 +135,19 @@ def choice_from_args(args, default: Choice | None = None) -> Choice | None:
     pattern = getattr(args, "ss_pattern", DEFAULT_PATTERN)
     if pattern == "sobol" and importlib.util.find_spec("scipy") is None:
         raise UsageError("--ss-pattern sobol needs scipy: pip install 'shd-smooth[qmc]'")
+    pre = _presample(getattr(args, "presample", None))
+    if pre is not None and not (getattr(args, "schedule", None) or getattr(args, "rule", None)):
+        raise UsageError("--presample needs --rule or --schedule")
     if getattr(args, "schedule", None):
-        return Choice.smooth(load_schedule(args.schedule), pattern)
+        schedule = load_schedule(args.schedule)
+        return Choice.smooth(schedule if pre is None else schedule.with_presample(pre), pattern)
     if getattr(args, "rule", None):
         try:
             schedule = Schedule.uniform(args.rule)
             registry.check_choice(schedule.default)
         except ChoiceError as exc:
             raise UsageError(f"--rule: {exc}") from None
-        return Choice.smooth(schedule, pattern)
+        return Choice.smooth(schedule if pre is None else schedule.with_presample(pre), pattern)
     if getattr(args, "supersample", None) is not None:
         if not 1 <= args.supersample <= MAX_SUPERSAMPLE:
             raise UsageError(f"--supersample needs 1 to {MAX_SUPERSAMPLE} samples")
@@ -147,8 +155,24 @@ def choice_from_args(args, default: Choice | None = None) -> Choice | None:
     return default
 
 
+def _presample(text: str | None) -> tuple[int, float] | None:
+    if text is None:
+        return None
+    n, colon, share = text.partition(":")
+    try:
+        pre = (int(n), float(share)) if colon else None
+    except ValueError:
+        pre = None
+    if pre is None or not (1 <= pre[0] <= MAX_SUPERSAMPLE and 0.0 < pre[1] < 1.0):
+        raise UsageError(f"--presample: expected N:SHARE with N from 1 to {MAX_SUPERSAMPLE} and "
+                         f"0 < SHARE < 1, got '{text}'")
+    return pre
+
+
 def describe(args, choice: Choice) -> str:
     """How a command's output names the variant it made."""
     if choice.mode == "smooth":
-        return f"smoothed: {args.rule or args.schedule}"
+        pre = choice.schedule.presample
+        return f"smoothed: {args.rule or args.schedule}" + (
+            f", presampled ({pre[0]} samples, share {pre[1]:g})" if pre else "")
     return choice.label()

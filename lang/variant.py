@@ -24,7 +24,7 @@ from typing import Mapping
 
 import numpy as np
 
-from . import patterns
+from . import patterns, presample
 from .binding import Binding, Layout
 from .dag import Dag
 from .ops import OPS
@@ -132,7 +132,14 @@ def variant(program: Dag, binding: Binding, choice: Choice = Choice(), seed: int
             rho_table = schedule.rho
         cfg = LowerConfig(want_variance=variance, seed=seed, pattern=choice.pattern,
                           rho_table=rho_table, sample_points=sample_points)
-        sm = lower(program, schedule, sigmas, cfg)
-        dag, means = sm.dag, len(sm.means)
+        if schedule.presample is None:
+            sm = lower(program, schedule, sigmas, cfg)
+            dag, means = sm.dag, len(sm.means)
+        else:
+            n, share = schedule.presample
+            inner, outer = presample.split_sigmas(sigmas, share)
+            sm = lower(program, schedule, inner, cfg)
+            means = len(sm.means)
+            dag = presample.presampled(sm.dag, outer, n, seed, choice.pattern, means)
     return Variant(program, binding, choice, seed, dag, binding.layout(dag), means)
 

@@ -8,7 +8,9 @@ structural, so a saved schedule still applies after whitespace or comment edits.
 A schedule may also carry the constants its lowering used, so that a saved one rebuilds the
 very variant it was measured as: the Monte-Carlo `seed` of its mc groups, and the `rho`
 correlations that its `rho=sampled` choices were given (estimated by the tuner on its
-tuning points), keyed "NODE-ID i j" for the arguments i, j of that node.
+tuning points), keyed "NODE-ID i j" for the arguments i, j of that node. And it may presample:
+`presample` (n, share) smooths at a part of the footprint and averages n samples of the rest
+(lang/presample.py).
 """
 from __future__ import annotations
 
@@ -64,10 +66,22 @@ class Schedule:
     choices: Mapping[str, RuleChoice] = field(default_factory=dict)
     seed: int | None = None  # the Monte-Carlo seed it was measured with (None: the caller's)
     rho: Mapping[tuple[str, int, int], float] = field(default_factory=dict)  # sampled rho
+    # (n, share): smooth at the footprint's variance times 1 - share, and average that over n
+    # pattern samples at the variance times share (lang/presample.py); None: smooth it all
+    presample: tuple[int, float] | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "choices", MappingProxyType(dict(sorted(self.choices.items()))))
         object.__setattr__(self, "rho", MappingProxyType(dict(sorted(self.rho.items()))))
+        if self.presample is not None:
+            n, share = self.presample
+            if not (isinstance(n, int) and n >= 1 and 0.0 < float(share) < 1.0):
+                raise ChoiceError("presampling takes n >= 1 samples and a share in (0, 1), "
+                                  f"got {n} and {share}")
+            object.__setattr__(self, "presample", (n, float(share)))
+
+    def with_presample(self, presample: tuple[int, float] | None) -> "Schedule":
+        return Schedule(self.default, self.choices, self.seed, self.rho, presample)
 
     @staticmethod
     def uniform(rule: str | RuleChoice) -> "Schedule":
@@ -80,7 +94,8 @@ class Schedule:
         return self.default, False
 
     def with_choice(self, nid: str, choice: RuleChoice) -> "Schedule":
-        return Schedule(self.default, {**self.choices, nid: choice}, self.seed, self.rho)
+        return Schedule(self.default, {**self.choices, nid: choice}, self.seed, self.rho,
+                        self.presample)
 
     def with_constants(self, seed: int | None, rho_table: Mapping[tuple, float]) -> "Schedule":
         """This schedule carrying `seed` and the entries of `rho_table` that its rho=sampled
@@ -89,7 +104,7 @@ class Schedule:
         if self.default.param("rho") == "sampled":
             sampled = None  # every node may read one
         rho = {k: float(v) for k, v in rho_table.items() if sampled is None or k[0] in sampled}
-        return Schedule(self.default, self.choices, seed, rho)
+        return Schedule(self.default, self.choices, seed, rho, self.presample)
 
     def to_json(self) -> dict:
         out = {"version": SCHEDULE_VERSION, "default": str(self.default),
@@ -98,6 +113,8 @@ class Schedule:
             out["seed"] = self.seed
         if self.rho:
             out["rho"] = {f"{n} {i} {j}": v for (n, i, j), v in self.rho.items()}
+        if self.presample is not None:
+            out["presample"] = {"n": self.presample[0], "share": self.presample[1]}
         return out
 
     def dumps(self) -> str:
@@ -125,9 +142,17 @@ class Schedule:
                 raise ChoiceError(f"a schedule's 'rho' entry '{k}': expected \"NODE-ID i j\" "
                                   "and a correlation in [-1, 1]")
             table[(parts[0], int(parts[1]), int(parts[2]))] = float(v)
+        pre = data.get("presample")
+        if pre is not None:
+            if not (isinstance(pre, dict) and set(pre) == {"n", "share"}
+                    and isinstance(pre["n"], int) and not isinstance(pre["n"], bool)
+                    and isinstance(pre["share"], (int, float))
+                    and not isinstance(pre["share"], bool)):
+                raise ChoiceError("a schedule's 'presample' is {\"n\": SAMPLES, \"share\": S}")
+            pre = (pre["n"], pre["share"])
         return Schedule(RuleChoice.parse(data.get("default", "gaussian")),
                         {str(k): RuleChoice.parse(str(v)) for k, v in rules.items()}, seed,
-                        table)
+                        table, pre)
 
     def content_hash(self) -> str:
         text = json.dumps(self.to_json(), sort_keys=True, separators=(",", ":"))
