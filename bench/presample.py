@@ -8,7 +8,7 @@ pattern samples, `--rule R` (default gaussian) and R presampled with n = 2, 4, 8
 at each share 0.25, 0.5, 0.75 of the footprint's variance (lang/presample.py). Each variant
 is timed `--rounds` times, the variants taking turns in every round (so a slow spell hits them
 alike); the table gives the median and the spread (min to max) in ms, the error the tuner's
-(clamped RMSE against the truth). Writes OUT/README.md and OUT/presample.json.
+(clamped RMSE against the truth), the nodes those of the program and its Monte-Carlo bodies. Writes OUT/README.md and OUT/presample.json.
 """
 from __future__ import annotations
 
@@ -21,6 +21,11 @@ from pathlib import Path
 SS = (4, 8, 16, 32, 64)
 PRE_N = (2, 4, 8, 16)
 SHARES = (0.25, 0.5, 0.75)
+
+
+def _nodes(dag) -> int:
+    """Nodes of the program and of its Monte-Carlo bodies (nested ones too)."""
+    return len(dag.nodes) + sum(_nodes(body) for body in dag.regions.values())
 
 
 def measure(shader: str, geometry: str, parallax: str, rule: str, rounds: int) -> list[dict]:
@@ -50,7 +55,7 @@ def measure(shader: str, geometry: str, parallax: str, rule: str, rounds: int) -
         packed = v.pack(values, n)
         out = prog.run(*packed)
         err, bad = tuning_error(np.asarray(out)[: v.means], problem.truth)
-        runs.append({"variant": name, "error": err, "nonfinite": bad, "nodes": len(v.dag.nodes),
+        runs.append({"variant": name, "error": err, "nonfinite": bad, "nodes": _nodes(v.dag),
                      "ms": [], "_run": (prog, packed)})
     for _ in range(rounds):
         for r in runs:

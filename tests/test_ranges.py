@@ -177,7 +177,7 @@ def test_gaussian_means_stay_inside_the_range_where_the_rule_alone_blows_up():
     from shd_lang.rules.lower import Lowerer
     orig = Lowerer._in_range
     try:
-        Lowerer._in_range = lambda self, nid, st: st
+        Lowerer._in_range = lambda self, nid, st, *_: st
         raw = evaluate(lower(dag, Schedule.uniform("gaussian"), {"x": 0.5, "y": 0.5}).dag, pts)[0]
     finally:
         Lowerer._in_range = orig

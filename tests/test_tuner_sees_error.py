@@ -92,7 +92,7 @@ def broken(request, monkeypatch):
                         registry.RuleDef(rdef.name, rdef.op, rule, rdef.doc, rdef.params, rdef.guarded))
     # lower() projects a rule's mean onto its node's range ([0, 1] for fract), which would
     # turn the inf into 1: what is under test is that the tuner sees what a rule produces
-    monkeypatch.setattr(Lowerer, "_in_range", lambda self, nid, st: st)
+    monkeypatch.setattr(Lowerer, "_in_range", lambda self, nid, st, *_: st)
     return name
 
 

@@ -31,17 +31,23 @@ def ranges(dag: Dag, inputs: Mapping[str, I.Interval] | None = None) -> dict[Nod
         if node.op == "input":
             out[nid] = inputs.get(node.attrs[0], I.ALL)
             continue
-        rng = OPS[node.op].rng
-        if node.op == "mul" and node.args[0] == node.args[1]:
-            r = I.square(out[node.args[0]])  # x * x is never negative
-        elif node.op == "add" and (terms := _unrotated_squares(dag, nid)) is not None:
+        if node.op == "add" and (terms := _unrotated_squares(dag, nid)) is not None:
             r = I.point(0.0)  # a sum of squares, some of them rotated pairs: see below
             for t in terms:
                 r = I.add(r, I.square(out[t]))
         else:
-            r = I.ALL if rng is None else rng(*(out[a] for a in node.args))
+            r = arithmetic_range(node, out)
         out[nid] = _meet(r, vec.visit(nid, node))
     return out
+
+
+def arithmetic_range(node, out: Mapping[NodeId, I.Interval]) -> I.Interval:
+    """The node's interval from its arguments' intervals in `out` by its op's `rng` alone
+    (x * x never negative): what the structure-aware bounds above may tighten."""
+    if node.op == "mul" and node.args[0] == node.args[1]:
+        return I.square(out[node.args[0]])
+    rng = OPS[node.op].rng
+    return I.ALL if rng is None else rng(*(out[a] for a in node.args))
 
 
 # ---- vectors of bounded norm: what normalize, dot products and reflection imply ---------------

@@ -24,7 +24,7 @@ from ..dag import Dag, DagBuilder, Node, NodeId
 from ..diagnostics import CompileError, Diagnostic, InternalError, Note
 from ..frag import F, add, clip, fmax, fmin, mul, sqrt, where
 from ..passes.ad import gradients
-from ..passes.ranges import ranges
+from ..passes.ranges import arithmetic_range, ranges
 from . import registry
 from .mc import build_region, mc_groups
 from .sampled import estimate_correlations
@@ -278,7 +278,7 @@ class Lowerer:
     def _apply(self, nid: NodeId, node: Node, choice: RuleChoice, rdef) -> Stat:
         args = [self._as_float(self.stats[a]) for a in node.args]
         ctx = NodeCtx(self, nid, node, args, choice)
-        out: Stat = self._in_range(nid, rdef.fn(ctx))
+        out: Stat = self._in_range(nid, rdef.fn(ctx), args)
         if not rdef.guarded:
             return out
         var = fmax(out.v if isinstance(out.v, F) else F(self.b, self.b.const(out.v)), 0.0)
@@ -293,13 +293,26 @@ class Lowerer:
         return Stat(where(small, plain, out.mean), where(small, 0.0, var))
 
 
-    def _in_range(self, nid: NodeId, st: Stat) -> Stat:
+    def _in_range(self, nid: NodeId, st: Stat, args: list[Stat]) -> Stat:
         """The node's true smoothed value is an average of values in its static range [lo, hi],
         so it lies there, and its variance is at most (hi - lo)^2 / 4: a rule's moments are
         projected onto those bounds (which can only bring them nearer the truth). A plain value
-        is in range already; a NaN mean stays NaN (max and min keep their first operand)."""
+        is in range already; a NaN mean stays NaN (max and min keep their first operand).
+
+        Not projected, because it cannot leave: an affine node (add, sub, neg, a product with
+        or a quotient by a value that is not random) whose range is what interval arithmetic
+        gives from its arguments' ranges. Every rule's mean of it is the same affine map of
+        the arguments' means, which are in their ranges, and its variance at most
+        (sd_a + sd_b)^2, within the cap (on zigzag's tuned variant the projection of such
+        nodes was 29% of the frame time)."""
         lo, hi = self.ranges[nid]
         if (lo == -math.inf and hi == math.inf) or self.b.node(st.mean.id).kind == "b":
+            return st
+        node = self.dag.nodes[nid]
+        if (node.op in ("add", "sub", "neg")
+                or (node.op == "mul" and not (args[0].random and args[1].random))
+                or (node.op == "div" and not args[1].random)) \
+                and (lo, hi) == arithmetic_range(node, self.ranges):
             return st
         mean = st.mean if st.mean.id == nid else clip(st.mean, lo, hi)
         var = st.var

@@ -13,6 +13,7 @@ from typing import Mapping
 from .. import intervals as I
 from ..dag import Dag, DagBuilder, Node, NodeId
 from ..ops import OPS
+from ..passes.ranges import arithmetic_range
 
 
 def mc_groups(dag: Dag, mc_n: dict[NodeId, int]) -> dict[NodeId, int]:
@@ -85,14 +86,6 @@ def _merge(g: int, into: int, unit: dict, reach: dict, members: dict) -> None:
             reach[w] = (r & ~bit) | into_bit | reach[into]
 
 
-def _arithmetic_range(dag: Dag, node, ranges) -> I.Interval:
-    """The node's interval from its arguments' by its op's `rng` alone."""
-    if node.op == "mul" and node.args[0] == node.args[1]:
-        return I.square(ranges[node.args[0]])  # x * x: never negative in floating point too
-    rng = OPS[node.op].rng
-    return I.ALL if rng is None else rng(*(ranges[a] for a in node.args))
-
-
 def _keep_range(b: DagBuilder, x: NodeId, want: I.Interval, have: I.Interval) -> NodeId:
     """x clamped to the bounds of `want` that are tighter than `have`."""
     lo, hi = want
@@ -150,7 +143,7 @@ def build_region(dag: Dag, members: list[NodeId], needed: list[NodeId], random: 
         else:
             x = b.apply(node.op, args, dag.spans.get(nid))  # spans: for --debug-nan
         if ranges and not joint and node.kind == "f":
-            x = _keep_range(b, x, ranges[nid], _arithmetic_range(dag, node, ranges))
+            x = _keep_range(b, x, ranges[nid], arithmetic_range(node, ranges))
         local[nid] = x
     outs = tuple(local[n] for n in needed)
     nested = {node.attrs[0]: dag.regions[node.attrs[0]] for node in (dag.nodes[m] for m in members)

@@ -103,7 +103,7 @@ def broken_fract_rule(monkeypatch):
                         registry.RuleDef(rdef.name, rdef.op, broken, rdef.doc, rdef.params, rdef.guarded))
     # the range projection would pull the broken mean back into [0, 1]: the check under test
     # is the sweep's, so the rule's own value must reach it
-    monkeypatch.setattr(Lowerer, "_in_range", lambda self, nid, st: st)
+    monkeypatch.setattr(Lowerer, "_in_range", lambda self, nid, st, *_: st)
     S._DAGS.clear()
     yield
     S._DAGS.clear()
