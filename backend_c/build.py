@@ -1,7 +1,7 @@
 """build: C source → shared library with gcc, cached by content hash.
 
 Flags are a fixed list (no shell): ISO C11, -O2 (without the superlinear points-to pass),
--fPIC -shared, -ffp-contract=off (so gcc
+-fno-math-errno, -fPIC -shared, -ffp-contract=off (so gcc
 does not fuse a*b+c and C keeps matching numpy), OpenMP, and never -ffast-math (it folds
 isnan to false and reorders arithmetic). The cache key hashes the source, prelude.h, the
 flags, the compiler's version and BUILD_VERSION. Libraries are written to a temporary name
@@ -30,8 +30,12 @@ CC = os.environ.get("SHD_CC", "gcc")
 # -fno-tree-pta: gcc's points-to analysis is superlinear in the size of one function and took
 # over half the compile time of a 15,000-node program (10.1 s -> 5.6 s without it); generated
 # code only touches its restrict-qualified input and output arrays, so nothing is lost.
-FLAGS = ("-std=c11", "-O2", "-fno-tree-pta", "-fPIC", "-shared", "-ffp-contract=off",
-         "-fopenmp", "-fvisibility=hidden")
+# -fno-math-errno: the generated code never reads errno, so libm's calls need not keep it,
+# and gcc inlines sqrt and leaves out the errno paths: 12% off the frame time of the
+# gaussian rule on checkerboard/bumps and circles/ripples, results bit for bit the same (it
+# is one of the parts of -ffast-math that changes no value; results/cc_flags.md).
+FLAGS = ("-std=c11", "-O2", "-fno-tree-pta", "-fno-math-errno", "-fPIC", "-shared",
+         "-ffp-contract=off", "-fopenmp", "-fvisibility=hidden")
 LIBS = ("-lm",)
 
 
