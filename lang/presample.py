@@ -24,9 +24,6 @@ from .dag import Dag, DagBuilder, Node, NodeId
 from .diagnostics import InternalError
 from .rules.mc import build_region
 
-SHARES = (0.25, 0.5, 0.75)  # the splits the tuner tries (sigma_s^2 / sigma^2)
-
-
 def split_sigmas(sigmas: Mapping[str, tuple[float, ...]], share: float
                  ) -> tuple[dict[str, tuple[float, ...]], dict[str, tuple[float, ...]]]:
     """(the smoothing's sigmas, the samples' sigmas): variances share and 1 - share of each."""
@@ -44,24 +41,23 @@ def presampled(dag: Dag, sigmas: Mapping[str, tuple[float, ...]], n: int, seed: 
     if n < 1:
         raise InternalError(f"presampling takes n >= 1 samples, got {n}")
     b = DagBuilder()
-    random: set[NodeId] = set()
+    variance: dict[NodeId, float] = {}  # of each random input's samples
     for nid, node in dag.nodes.items():
         if node.op == "input":
             b.add(node, dag.spans.get(nid))
             name, lane = node.attrs
             lanes = sigmas.get(name, ())
             if lane < len(lanes) and lanes[lane] > 0.0:
-                random.add(nid)
+                variance[nid] = lanes[lane] ** 2
     members = [nid for nid, node in dag.nodes.items() if node.op not in ("input", "const")]
     inside = set(members)
     needed = list(dict.fromkeys(o for o in dag.outputs if o in inside))
-    body, externals, flags, key = build_region(dag, members, needed, random)
+    body, externals, flags, key = build_region(dag, members, needed, set(variance))
     args = []
     for a, flag in zip(externals, flags):
         args.append(a)
         if flag == "r":
-            name, lane = dag.nodes[a].attrs
-            args.append(b.const(sigmas[name][lane] ** 2))
+            args.append(b.const(variance[a]))
     args.append(b.input("#point", 0))
     group = b.add(Node("mc", tuple(args), "g", (key, n, seed, flags, pattern)))
     at = {o: k for k, o in enumerate(needed)}
@@ -73,10 +69,7 @@ def presampled(dag: Dag, sigmas: Mapping[str, tuple[float, ...]], n: int, seed: 
             return b.add(Node("mc_" + which, (group,), "f", (at[o],)))
         if which == "mean":
             return b.add(dag.nodes[o])
-        if o not in random:
-            return b.const(0.0)
-        name, lane = dag.nodes[o].attrs
-        return b.const(sigmas[name][lane] ** 2)
+        return b.const(variance.get(o, 0.0))
 
     outs = [moment(o, "mean") for o in dag.outputs[:means]]
     for o_mean, o_var in zip(dag.outputs[:means], dag.outputs[means:]):

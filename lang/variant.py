@@ -132,14 +132,11 @@ def variant(program: Dag, binding: Binding, choice: Choice = Choice(), seed: int
             rho_table = schedule.rho
         cfg = LowerConfig(want_variance=variance, seed=seed, pattern=choice.pattern,
                           rho_table=rho_table, sample_points=sample_points)
-        if schedule.presample is None:
-            sm = lower(program, schedule, sigmas, cfg)
-            dag, means = sm.dag, len(sm.means)
-        else:
-            n, share = schedule.presample
-            inner, outer = presample.split_sigmas(sigmas, share)
-            sm = lower(program, schedule, inner, cfg)
-            means = len(sm.means)
-            dag = presample.presampled(sm.dag, outer, n, seed, choice.pattern, means)
+        pre = schedule.presample
+        inner, outer = (sigmas, None) if pre is None else presample.split_sigmas(sigmas, pre[1])
+        sm = lower(program, schedule, inner, cfg)
+        dag, means = sm.dag, len(sm.means)
+        if outer is not None:  # smoothed at part of the footprint, sampled over the rest
+            dag = presample.presampled(dag, outer, pre[0], seed, choice.pattern, means)
     return Variant(program, binding, choice, seed, dag, binding.layout(dag), means)
 

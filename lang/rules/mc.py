@@ -8,10 +8,12 @@ sample, and return each needed output's sample mean and variance.
 from __future__ import annotations
 
 import hashlib
+import math
 from typing import Mapping
 
 from .. import intervals as I
 from ..dag import Dag, DagBuilder, Node, NodeId
+from ..frag import F, clip
 from ..ops import OPS
 from ..passes.ranges import arithmetic_range
 
@@ -89,11 +91,7 @@ def _merge(g: int, into: int, unit: dict, reach: dict, members: dict) -> None:
 def _keep_range(b: DagBuilder, x: NodeId, want: I.Interval, have: I.Interval) -> NodeId:
     """x clamped to the bounds of `want` that are tighter than `have`."""
     lo, hi = want
-    if lo > have[0]:
-        x = b.apply("max", [x, b.const(lo, "f")])
-    if hi < have[1]:
-        x = b.apply("min", [x, b.const(hi, "f")])
-    return x
+    return clip(F(b, x), lo if lo > have[0] else -math.inf, hi if hi < have[1] else math.inf).id
 
 
 def build_region(dag: Dag, members: list[NodeId], needed: list[NodeId], random: set[NodeId],
