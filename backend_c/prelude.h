@@ -48,6 +48,14 @@ static inline uint64_t shd_mix64(uint64_t z) {
     return z ^ (z >> 31);
 }
 
+/* The sample patterns' per-point decorrelation hash: the same as lang/rng.py's mix32 and
+ * the GLSL prelude's (32-bit, so that GLSL ES computes it too). */
+static inline uint32_t shd_mix32(uint32_t z) {
+    z = (z ^ (z >> 16)) * UINT32_C(0x7FEB352D);
+    z = (z ^ (z >> 15)) * UINT32_C(0x846CA68B);
+    return z ^ (z >> 16);
+}
+
 static inline double shd_normal(uint64_t stream, uint64_t point, uint64_t sample,
                                 uint64_t samples) {
     uint64_t h1 = shd_mix64((point * samples + sample) ^ stream);

@@ -16,7 +16,7 @@ The table patterns are computed when the program is compiled: tables(N) randomis
 the N points (each copy a Cranley–Patterson shift of the lattice, or an independent scramble,
 or independent jitter), from the program's Monte-Carlo seed. So every point of every copy is uniform
 on the unit cube and every draw is exactly N(0, 1) over the seed: the estimate is unbiased.
-At run time each point (pixel) costs one hash, which picks the copy, one of ROTATIONS angles
+At run time each point (pixel) costs one 32-bit hash, which picks the copy, one of ROTATIONS angles
 and a sign, and two table loads (the angle's cosine and sine, also computed at compile time,
 from a random offset): lane pairs are rotated by the angle (an isotropic Gaussian stays one),
 an odd last lane is flipped by the sign, so that neighbouring pixels do not repeat one
@@ -34,7 +34,7 @@ from statistics import NormalDist
 import numpy as np
 
 from .diagnostics import InternalError
-from .rng import MASK, mix64, normals, stream_key
+from .rng import MASK, MASK32, fold32, mix32, normals, stream_key
 
 PATTERNS = ("lattice", "sobol", "stratified", "random")
 DEFAULT = "lattice"  # the smallest error at equal N: results/sampling/README.md
@@ -123,23 +123,24 @@ def rotations(seed: int) -> np.ndarray:
 
 
 def group_streams(key: str, seed: int) -> tuple[int, int]:
-    """(the per-point decorrelation stream, the tables' seed) of one Monte-Carlo group. The
-    stream is the group's own; the tables depend on the seed only, so the groups of one
-    program with the same N and lanes share one table (and the C source stays small)."""
-    return stream_key(key, -1, seed), stream_key(_TABLE_KEY, -2, seed)
+    """(the per-point decorrelation stream, 32 bits; the tables' seed) of one Monte-Carlo
+    group. The stream is the group's own; the tables depend on the seed only, so the groups
+    of one program with the same N and lanes share one table (and the source stays small)."""
+    return fold32(stream_key(key, -1, seed)), stream_key(_TABLE_KEY, -2, seed)
 
 
 _TABLE_KEY = "7a61b1e57a61b1e5"  # any fixed 16 hex digits: the tables' stream
 
 
 def decorrelation(stream: int, points: np.ndarray, k: int, rot: np.ndarray):
-    """Per point, from one hash h of (point, stream): the copy (h mod k), the sign (bit 4 of
-    h) and the cos and sin of the angle (bits 5 to 12 of h index `rot`)."""
-    with np.errstate(over="ignore"):
-        h = mix64(points.astype(np.uint64) ^ np.uint64(stream))
-    sign = np.where(h & np.uint64(16), -1.0, 1.0)
-    j = ((h >> np.uint64(5)) & np.uint64(ROTATIONS - 1)).astype(np.int64)
-    return (h & np.uint64(k - 1)).astype(np.int64), rot[j, 0], rot[j, 1], sign
+    """Per point, from one 32-bit hash h of (point, stream): the copy (h mod k), the sign
+    (bit 4 of h) and the cos and sin of the angle (bits 5 to 12 of h index `rot`). Point
+    indices are taken modulo 2^32."""
+    p = (points.astype(np.int64).astype(np.uint64) & np.uint64(MASK32)).astype(np.uint32)
+    h = mix32(p ^ np.uint32(stream))
+    sign = np.where(h & np.uint32(16), -1.0, 1.0)
+    j = ((h >> np.uint32(5)) & np.uint32(ROTATIONS - 1)).astype(np.int64)
+    return (h & np.uint32(k - 1)).astype(np.int64), rot[j, 0], rot[j, 1], sign
 
 
 def draws(pattern: str, key: str, seed: int, points: np.ndarray, n: int,

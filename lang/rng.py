@@ -19,6 +19,26 @@ def mix64(z):
     return z ^ (z >> np.uint64(31))
 
 
+MASK32 = (1 << 32) - 1
+
+
+def mix32(z):
+    """A 32-bit finaliser (xorshift-multiply, the constants of Wellons' "lowbias32") on uint32
+    arrays, wrapping: the per-point decorrelation hash of the sample patterns, which every
+    backend computes with 32-bit unsigned integers (GLSL ES has no 64-bit ones)."""
+    z = np.asarray(z, dtype=np.uint32)
+    z = z ^ (z >> np.uint32(16))
+    z = z * np.uint32(0x7FEB352D)
+    z = z ^ (z >> np.uint32(15))
+    z = z * np.uint32(0x846CA68B)
+    return z ^ (z >> np.uint32(16))
+
+
+def fold32(stream: int) -> int:
+    """A 64-bit stream id folded to the 32 bits the decorrelation hash takes."""
+    return (stream ^ (stream >> 32)) & MASK32
+
+
 def stream_key(region_key: str, input_index: int, seed: int) -> int:
     """One 64-bit stream id per (region, input, seed)."""
     z = (int(region_key[:16], 16) ^ ((input_index + 1) * GOLDEN) ^ (seed * 0xD1B54A32D192ED03)) & MASK

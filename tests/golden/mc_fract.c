@@ -36,20 +36,20 @@ SHD_EXPORT int shd_eval(int64_t n, const double *restrict varying, const double 
     const double n0 = varying[(int64_t)0 * n + i];
     const double n2 = (double)(point0 + i);
     double n3_sum0 = 0.0, n3_sq0 = 0.0, n3_c0 = 0.0;
-    const uint64_t n3_h = shd_mix64((uint64_t)n2 ^ UINT64_C(17415513177940123551));
-    const double *n3_t = shd_pattern_31edd35a48c517ee + (int64_t)(n3_h & UINT64_C(15)) * 4;
-    const double n3_sign = (n3_h & UINT64_C(16)) ? -1.0 : 1.0;
+    const uint32_t n3_h = shd_mix32((uint32_t)((int64_t)(n2)) ^ UINT32_C(0x39f10b69));
+    const int64_t n3_t = (int64_t)(n3_h & UINT32_C(0x0000000f)) * 4;
+    const double n3_sign = (n3_h & UINT32_C(0x00000010)) != UINT32_C(0x00000000) ? -1.0 : 1.0;
     const double n3_sd0 = sqrt(shd_max(0x1.0000000000000p-2, 0.0));
     for (int64_t s = 0; s < 4; ++s) {
-      const double *n3_z = n3_t + s * 1;
-      const double n3_in0 = n0 + n3_sd0 * (n3_sign * n3_z[0]);
+      const int64_t n3_z = n3_t + s * 1;
+      const double n3_in0 = n0 + n3_sd0 * (n3_sign * shd_pattern_31edd35a48c517ee[n3_z + 0]);
       const double n3_b0 = n3_in0;
 #line 1 "mc_fract.shd"
       const double n3_b2 = (n3_b0 * 0x1.0000000000000p+2);
       const double n3_b3 = shd_fract(n3_b2);
       const double n3_b4 = (n3_b3 * n3_b0);
       if (s == 0) n3_c0 = isfinite(n3_b4) ? n3_b4 : 0.0;
-      { const double d = n3_b4 - n3_c0; n3_sum0 += d; n3_sq0 += d * d; }
+      { double d = n3_b4 - n3_c0; n3_sum0 += d; n3_sq0 += d * d; }
     }
     const double n3_md0 = n3_sum0 / 4.0;
     const double n3_mean0 = n3_c0 + n3_md0;
