@@ -31,7 +31,12 @@ from .sampled import estimate_correlations
 from .schedule import MC, RuleChoice, Schedule
 from .stat import NodeCtx, Stat
 
-TINY_VAR = 1e-300  # sigma < 1e-150 counts as zero
+# A guarded rule's arguments with variances at most this count as deterministic (sigma below
+# 1e-18: far below any footprint a shader meets). The same threshold holds in float32 (its
+# smallest normal is 1.2e-38), so the GLSL backend takes the same branch as C; at 1e-300 a
+# variance of 1e-43 was random in double and zero in float, and a Gaussian model of a
+# nearly deterministic two-valued node (fire's sign) gave 0.5 where float gave the plain 1.
+TINY_VAR = 1e-36
 
 
 @dataclass(frozen=True)
