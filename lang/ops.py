@@ -3,7 +3,7 @@
 A row holds the op's name, its argument and result kinds ("f" float lane, "b" bool lane,
 "T" whatever kind the matching branch has), its numpy meaning (double precision, elementwise;
 bool lanes are 0.0/1.0), its partial derivatives (for the rules that need gradients), whether
-it is internal, its C expression and its cost (in adds, which decides when the C backend
+it is internal, its C expression (and its GLSL one where GLSL spells it otherwise) and its cost (in adds, which decides when the C backend
 branches around work). The numpy meaning *is* the language's semantics; the C
 backend is tested against it. Three internal rows are structural: a Monte-Carlo group `mc`
 (its body runs on many draws per point: lang/rules/mc.py) and `mc_mean`, `mc_var`, which
@@ -48,6 +48,7 @@ class Op:
     d: Callable | None = None
     internal: bool = False  # only used inside smoothed programs; not a language builtin
     c: str | None = None  # C expression, {0}, {1}, ... for the arguments (backend_c/prelude.h)
+    glsl: str | None = None  # GLSL expression where it differs from `c` (backend_glsl/prelude.glsl)
     cost: int = 1  # rough cost of one evaluation, in adds
     group: bool = False  # a Monte-Carlo group: any number of arguments, a body of its own
     moment: str | None = None  # "mean" or "var": reads that moment of its group argument
@@ -130,15 +131,15 @@ _ROWS: list[Op] = [
        cost=8, rng=_ALL, c="tan({0})"),
     Op("asin", ("f",), "f", np.arcsin,
        d=lambda i, a, o: ((1.0 - a[0]) * (1.0 + a[0])).ap("inversesqrt"),
-       cost=8, rng=I.const_range(-_HALF_PI, _HALF_PI), c="asin({0})"),
+       cost=8, rng=I.const_range(-_HALF_PI, _HALF_PI), c="asin({0})", glsl="shd_asin({0})"),
     Op("acos", ("f",), "f", np.arccos,
        d=lambda i, a, o: -((1.0 - a[0]) * (1.0 + a[0])).ap("inversesqrt"),
-       cost=8, rng=I.const_range(0.0, _PI), c="acos({0})"),
+       cost=8, rng=I.const_range(0.0, _PI), c="acos({0})", glsl="shd_acos({0})"),
     Op("atan", ("f",), "f", np.arctan, d=lambda i, a, o: 1.0 / (1.0 + a[0] * a[0]),
        cost=8, rng=I.const_range(-_HALF_PI, _HALF_PI), c="atan({0})"),
     Op("atan2", ("f", "f"), "f", np.arctan2,  # atan(y, x): the angle of (x, y)
        d=lambda i, a, o: (a[1] if i == 0 else -a[0]) / (a[0] * a[0] + a[1] * a[1]),
-       cost=8, rng=I.const_range(-_PI, _PI), c="atan2({0}, {1})"),
+       cost=8, rng=I.const_range(-_PI, _PI), c="atan2({0}, {1})", glsl="shd_atan2({0}, {1})"),
     Op("exp", ("f",), "f", np.exp, d=lambda i, a, o: o,
        cost=8, rng=I.monotone(math.exp, 0.0, pad=_PAD), c="exp({0})"),
     Op("exp2", ("f",), "f", np.exp2, d=lambda i, a, o: o * LN2,
@@ -154,9 +155,9 @@ _ROWS: list[Op] = [
        cost=8, rng=I.inversesqrt, c="(1.0 / sqrt({0}))"),
     Op("pow", ("f", "f"), "f", np.power,
        d=lambda i, a, o: (a[1] * a[0].ap("pow", a[1] - 1.0)) if i == 0 else o * a[0].ap("log"),
-       cost=8, rng=I.pow_, c="pow({0}, {1})"),
+       cost=8, rng=I.pow_, c="pow({0}, {1})", glsl="shd_pow({0}, {1})"),
     Op("abs", ("f",), "f", np.abs, d=lambda i, a, o: a[0].ap("sign"),
-       rng=I.abs_, c="fabs({0})"),
+       rng=I.abs_, c="fabs({0})", glsl="abs({0})"),
     Op("sign", ("f",), "f", np.sign, d=lambda i, a, o: 0.0,
        rng=I.sign, c="shd_sign({0})"),
     Op("floor", ("f",), "f", np.floor, d=lambda i, a, o: 0.0,
@@ -231,13 +232,19 @@ _ROWS: list[Op] = [
        c="shd_gabor_eval({0}, {1}, {2}, {3}, 3)"),
     Op("erfc", ("f",), "f", _erfc, internal=True,
        d=lambda i, a, o: -_TWO_OVER_SQRT_PI * (-(a[0] * a[0])).ap("exp"),
-       cost=8, rng=I.const_range(0.0, 2.0), c="erfc({0})"),
+       cost=8, rng=I.const_range(0.0, 2.0), c="erfc({0})", glsl="shd_erfc({0})"),
     Op("expm1", ("f",), "f", np.expm1, internal=True,
        d=lambda i, a, o: a[0].ap("exp"),
-       cost=8, rng=I.monotone(math.expm1, -1.0, pad=_PAD), c="expm1({0})"),
+       cost=8, rng=I.monotone(math.expm1, -1.0, pad=_PAD), c="expm1({0})", glsl="shd_expm1({0})"),
+    # finite(x): 1 where x is neither NaN nor infinite. Rules test finiteness with it, never
+    # with |x| < inf: GPU compilers fold that comparison to true (they assume finite math),
+    # and keep isnan and isinf.
+    Op("finite", ("f",), "b", lambda x: _b(np.isfinite(x)), internal=True,
+       d=lambda i, a, o: 0.0, rng=_UNIT, c="(isfinite({0}) ? 1.0 : 0.0)",
+       glsl="((isnan({0}) || isinf({0})) ? 0.0 : 1.0)"),
     Op("log1p", ("f",), "f", np.log1p, internal=True,
        d=lambda i, a, o: 1.0 / (1.0 + a[0]),
-       cost=8, rng=I.monotone(math.log1p, pad=_PAD), c="log1p({0})"),
+       cost=8, rng=I.monotone(math.log1p, pad=_PAD), c="log1p({0})", glsl="shd_log1p({0})"),
     # Monte-Carlo groups (attrs: region key, samples, seed, input flags, pattern) and their
     # moments (attrs: the group output's index); arguments: each input's mean (and variance,
     # for a random one), then the point index.

@@ -145,7 +145,7 @@ def box_power(ctx: NodeCtx, s: Stat, p: float, kernel: str) -> Stat:
     e_c, v_c = power_series(float(p), kernel)
     scale = mu.ap("pow", float(p))
     mean = scale * horner_t2(t2, list(e_c), 0)
-    var = scale * scale * horner_t2(t2, list(v_c), 1)
+    var = scale * horner_t2(t2, list(v_c), 1) * scale  # mu^2p alone overflows float32 first
     plain = mu.ap("pow", float(p))
     return Stat(where(ok, mean, plain), where(ok, var, 0.0))
 
@@ -234,7 +234,7 @@ def power_of_known(ctx: NodeCtx, operand: str, n: int) -> Stat | None:
 
 def nan_stat(s: Stat, var: F) -> F:
     """Whether a side's mean or variance is not finite (NaN or +-inf)."""
-    return (s.mean.ap("abs") < math.inf).ap("and", var < math.inf).ap("not")
+    return s.mean.ap("finite").ap("and", var.ap("finite")).ap("not")
 
 
 def clark_max(ctx: NodeCtx, lhs: Stat, rhs: Stat, theta: F) -> Stat:
