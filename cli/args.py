@@ -114,6 +114,35 @@ def build_parser() -> argparse.ArgumentParser:
                    "-lm)")
     c.set_defaults(handler=commands.cmd_emit_c)
 
+    g = sub.add_parser(
+        "emit-glsl", help="write a GLSL fragment shader of a variant (Shadertoy, GL, WebGL2)",
+        description="Emit a float32 GLSL fragment shader of FILE: a scene shader (--scene) or a "
+        "pixel shader main(float x, float y[, float t]), smoothed under --rule (default "
+        "gaussian) or --schedule (e.g. one shd tune saved), supersampled (--supersample N), or "
+        "plain (--rule exact computes the plain image). Flavors: shadertoy (mainImage, t is "
+        "iTime; paste into shadertoy.com), glsl330 (desktop OpenGL 3.3+) and es300 (OpenGL ES "
+        "3.0, WebGL2), the last two standalone with uniforms shd_resolution, shd_t and "
+        "shd_path. The pixel convention, the uniforms and the float32 accuracy: "
+        "docs/backend_glsl.md.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  shd emit-glsl examples/checkerboard.shd --scene plane --schedule "
+        "out/tune/schedules/ours-12.json --flavor shadertoy -o cb.glsl\n  shd emit-glsl "
+        "examples/rings.shd --rule gaussian --flavor es300 -o rings.frag")
+    g.add_argument("file", metavar="FILE.shd")
+    g.add_argument("-o", "--output", required=True, metavar="OUT.glsl",
+                   help="GLSL file to write (written atomically)")
+    add_program_options(g)
+    add_choice_options(g)
+    g.add_argument("--flavor", choices=("shadertoy", "glsl330", "es300"), default="shadertoy",
+                   help="what the shader plugs into (default: shadertoy)")
+    g.add_argument("--fit", metavar="WxH",
+                   help="scale the canvas to a WxH frame (default: 1 frame pixel per canvas "
+                   "pixel; a scene in the shadertoy flavor: its 480x320 view)")
+    g.add_argument("--camera-path", type=int, default=1, choices=(1, 2),
+                   help="the camera path a Shadertoy shader is written for (its SHD_PATH; the "
+                   "other flavors take it as the uniform shd_path; default: 1)")
+    g.set_defaults(handler=commands.cmd_emit_glsl)
+
     rp = sub.add_parser(
         "repl", help="try smoothing rules interactively",
         description="An interactive session: declare random inputs (x ~ 0.3 ± 0.25), define "
@@ -169,8 +198,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--samples", type=int, default=TRUTH_SAMPLES,
                    help="samples per pixel in each of the ground truth's two estimates "
                    f"(default: {TRUTH_SAMPLES})")
-    r.add_argument("--backend", choices=("c", "interp"), default="c",
-                   help="c (default) or the slow numpy interpreter")
+    r.add_argument("--backend", choices=("c", "interp", "glsl"), default="c",
+                   help="c (default), the slow numpy interpreter, or glsl: float32 on "
+                   "OpenGL through EGL (needs the 'gpu' extra; docs/backend_glsl.md)")
     r.add_argument("--threads", type=int, default=1, help="threads for the C backend (default: 1)")
     r.add_argument("--debug-nan", action="store_true",
                    help="report how many pixels are NaN or infinite and the node (op and "

@@ -1,4 +1,4 @@
-"""The check, dag, eval, emit-c and rules sub-commands."""
+"""The check, dag, eval, emit-c, emit-glsl and rules sub-commands."""
 from __future__ import annotations
 
 import json
@@ -11,6 +11,7 @@ import numpy as np
 from pathlib import Path
 
 from shd_backend_c.api import BuildError, source as c_source, standalone
+from shd_backend_glsl.api import source as glsl_source
 from shd_lang.binding import Binding
 from shd_lang.compile import check_file
 from shd_lang.dag import Dag
@@ -29,7 +30,8 @@ from .dag_listing import dag_lines, signature
 from .errors import UsageError
 from .inputs import bind, fmt_number, json_number, parse_inputs
 from .outputs import check_output, program_files
-from .variant_args import bound_program, choice_from_args, describe
+from .render import parse_size
+from .variant_args import bound_program, choice_from_args, describe, pixel_program
 
 
 def version() -> str:
@@ -192,6 +194,28 @@ def cmd_emit_c(args) -> int:
     print(f"wrote {args.output}: {len(text.splitlines())} lines, {len(v.dag)} nodes, "
           f"{len(v.layout.varying)} varying + {len(v.layout.uniform)} uniform input lanes, "
           f"{v.layout.outputs} outputs" + (", prelude included" if args.standalone else ""))
+    return 0
+
+
+def cmd_emit_glsl(args) -> int:
+    bound = pixel_program(args)
+    choice = choice_from_args(args)
+    if choice is None:  # the pixel's footprint is random: smoothed, as emit-c does
+        args.rule = "gaussian"
+        choice = Choice.smooth(args.rule, args.ss_pattern)
+    fit = None
+    if args.fit:
+        fit = parse_size(args.fit, "--fit")
+    elif args.scene and args.flavor == "shadertoy":
+        fit = (Frame().width, Frame().height)  # a scene's view, on whatever canvas Shadertoy has
+    v = variant(bound.dag, bound.binding, choice, variant_seed(choice, Frame()))
+    out = check_output(Path(args.output), "-o",
+                       [args.file, args.schedule, *program_files(bound.dag)])
+    text = glsl_source(v, args.flavor, fit, path=float(args.camera_path))
+    atomic_write(out, text)
+    view = f", the canvas scaled to a {fit[0]:g}x{fit[1]:g} frame" if fit else ""
+    print(f"wrote {args.output}: {args.flavor}, {len(text.splitlines())} lines, {len(v.dag)} "
+          f"nodes, {describe(args, choice)}{view}")
     return 0
 
 

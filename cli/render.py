@@ -22,14 +22,14 @@ from .outputs import check_output
 from .variant_args import choice_from_args, describe, pixel_program
 
 
-def parse_size(text: str) -> tuple[int, int]:
+def parse_size(text: str, option: str = "--size") -> tuple[int, int]:
     w, sep, h = text.lower().partition("x")
     try:
         width, height = int(w), int(h)
     except ValueError:
         width = height = 0
     if not sep or width <= 0 or height <= 0 or width * height > 64_000_000:
-        raise UsageError(f"--size '{text}': expected WxH with positive sizes, e.g. 480x320")
+        raise UsageError(f"{option} '{text}': expected WxH with positive sizes, e.g. 480x320")
     return width, height
 
 

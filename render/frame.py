@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from shd_backend_c.api import load
+from shd_backend_glsl.api import render_frame
 from shd_lang.variant import Choice, Variant
 
 from .points import interp_chunked, values_for
@@ -74,6 +75,11 @@ def render(v: Variant, frame: Frame, backend: str = "c", threads: int = 1) -> Re
         start = time.perf_counter()
         lanes = interp_chunked(v, values, n)
         seconds = time.perf_counter() - start
+    elif backend == "glsl":  # float32, on the OpenGL at hand (shd_backend_glsl)
+        render_frame(v, frame)  # compiles (cached) and warms up
+        start = time.perf_counter()
+        image = render_frame(v, frame)
+        return Rendered(image, time.perf_counter() - start)
     else:
         prog = load(v)
         var, uni = v.pack(values, n)

@@ -8,6 +8,7 @@ from typing import Mapping
 import numpy as np
 
 from shd_backend_c.api import load
+from shd_backend_glsl.api import run_points
 from shd_lang.binding import bind_values
 from shd_lang.interp import run_nodes
 from shd_lang.variant import Variant
@@ -30,6 +31,8 @@ def run(v: Variant, values: Mapping[str, object], n: int, backend: str = "c",
     values = values_for(v, values)
     if backend == "interp":
         return interp_chunked(v, values, n)
+    if backend == "glsl":  # float32 on OpenGL (shd_backend_glsl); one draw per 4 lanes
+        return run_points(v, values, n)
     prog = load(v)
     var, uni = v.pack(values, n)
     out = np.empty((v.layout.outputs, n))

@@ -8,11 +8,12 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("lang", "cli", "render", "tuner", "backend_c")
+PACKAGES = ("lang", "cli", "render", "tuner", "backend_c", "backend_glsl")
 FILES = sorted(p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")
                if "__pycache__" not in p.parts)
 # what may be imported inside a function: the optional extras (pyproject.toml)
-OPTIONAL = {"scipy", "matplotlib", "prompt_toolkit", "cv2", "OpenImageIO", "distributed"}
+OPTIONAL = {"scipy", "matplotlib", "prompt_toolkit", "cv2", "OpenImageIO", "distributed",
+            "moderngl", "playwright"}
 RULE_FILES = ("compact", "dorn", "exact", "gabor", "gaussian_arith", "gaussian_piecewise",
               "gaussian_unary")
 

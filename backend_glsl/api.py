@@ -1,0 +1,106 @@
+"""The GLSL backend's entry points: a variant's shader text, and running it on OpenGL.
+
+    source(v, flavor)          the fragment shader of a Variant (shd_lang.variant), as text
+    run_points(v, values, n)   its output lanes at n points (the `points` flavor), like the C
+                               backend's entry point: what the tests compare with the
+                               interpreter
+    render_frame(v, frame)     a frame (H, W, 3) drawn by a frame flavor: what `shd render
+                               --backend glsl` and the report's comparisons use
+Everything runs in float32 on the GL implementation at hand (gl.py); results come back as
+float64 arrays for comparison with the other backends.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+from shd_lang.diagnostics import InputError
+from shd_lang.variant import Variant
+
+from . import gl
+from .emit import Shader, emit
+
+MAX_WIDTH = 4096  # points per texture row in the points flavor
+
+
+def _name(v: Variant) -> str:
+    for span in v.program.spans.values():
+        return span.file
+    return v.program.entry
+
+
+def shader(v: Variant, flavor: str, fit=None, path: float = 1.0) -> Shader:
+    return emit(v.dag, v.layout, flavor, _name(v), fit, path=path)
+
+
+def source(v: Variant, flavor: str, fit=None, path: float = 1.0) -> str:
+    return shader(v, flavor, fit, path).source
+
+
+@lru_cache(maxsize=64)
+def _compiled(text: str, flavor: str, name: str, layout) -> gl.Compiled:
+    return gl.compile_shader(Shader(text, flavor, layout, {}), name)
+
+
+def compiled(s: Shader, name: str) -> gl.Compiled:
+    c = _compiled(s.source, s.flavor, name, s.layout)
+    return gl.Compiled(s, c.program, c.vao)
+
+
+def run_points(v: Variant, values, n: int, point0: int = 0) -> np.ndarray:
+    """The variant's output lanes (lanes, n) at n points, evaluated in float32 on GL."""
+    var, uni = v.pack({d.name: values[d.name] for d in v.dag.inputs}, n)
+    c = compiled(shader(v, "points"), _name(v))
+    width = max(1, min(n, MAX_WIDTH))
+    rows = -(-n // width)
+    lanes = max(1, var.shape[0])
+    grid = np.zeros((lanes * rows, width), dtype=np.float32)
+    for k in range(var.shape[0]):
+        padded = np.zeros(rows * width)
+        padded[:n] = var[k]
+        grid[k * rows:(k + 1) * rows] = padded.reshape(rows, width)
+    tex = gl.input_texture(grid)
+    try:
+        c.set("shd_inputs", 0)
+        c.set("shd_width", width)
+        c.set("shd_rows", rows)
+        c.set("shd_point0", float(point0))
+        c.set("shd_uniforms", list(uni) or [0.0])
+        out = np.empty((v.layout.outputs, n))
+        for lane0 in range(0, v.layout.outputs, 4):
+            c.set("shd_lane0", lane0)
+            img = gl.draw(c, width, rows, textures=[(0, tex)])
+            flat = img.reshape(rows * width, 4)[:n].astype(np.float64)
+            top = min(4, v.layout.outputs - lane0)
+            out[lane0:lane0 + top] = flat[:, :top].T
+        return out
+    finally:
+        tex.release()
+
+
+def frame_uniforms(s: Shader, frame) -> dict[str, float]:
+    """The uniform values of a frame flavor's shader for `frame` (t, path, resolution)."""
+    values = {"t": frame.time, "path": float(frame.path)}
+    out = {}
+    for (name, lane), uniform in s.uniforms.items():
+        if name not in values:
+            raise InputError(f"a frame has no value for the per-call input '{name}'")
+        out[uniform] = values[name]
+    return out
+
+
+def render_frame(v: Variant, frame, flavor: str = "glsl330") -> np.ndarray:
+    """The variant's means drawn as a frame: (H, W, 3) float64, row 0 the top row."""
+    s = shader(v, flavor, path=float(frame.path))
+    c = compiled(s, _name(v))
+    for uniform, value in frame_uniforms(s, frame).items():
+        if flavor != "shadertoy":  # there iTime is set below and the path is a #define
+            c.set(uniform, value)
+    if flavor == "shadertoy":
+        c.set("iResolution", (float(frame.width), float(frame.height), 1.0))
+        c.set("iTime", float(frame.time))
+    else:
+        c.set("shd_resolution", (float(frame.width), float(frame.height)))
+    img = gl.draw(c, frame.width, frame.height)
+    return img[::-1, :, :3].astype(np.float64)
