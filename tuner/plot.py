@@ -12,7 +12,7 @@ from shd_lang.fileio import atomic_path
 NOISE_FLOOR = 0.01
 
 
-def _point(v: dict | None) -> tuple[float, float] | None:
+def time_error_point(v: dict | None) -> tuple[float, float] | None:
     """(frame ms, mean error) of a measured variant, or None if it failed or lacks either."""
     if not v or v.get("ok") is False:
         return None
@@ -27,7 +27,7 @@ def _finite(x) -> bool:
 
 
 def _frontier_points(variants: list[dict]) -> list[tuple[float, float, dict]]:
-    pts = [(p[0], p[1], v) for v in variants if (p := _point(v)) is not None]
+    pts = [(p[0], p[1], v) for v in variants if (p := time_error_point(v)) is not None]
     pts.sort(key=lambda q: (q[0], q[1]))
     return pts
 
@@ -79,7 +79,7 @@ def plot_time_error(frontier: dict, path: Path) -> None:
     frontier_line(frontier.get("dorn"), headline.get("dorn_star"), "tab:orange", "s",
                   "Dorn et al. 2015 (frontier)", "Dorn*")
 
-    paper = sorted((p for p in map(_point, frontier.get("paper_supersampling") or [])
+    paper = sorted((p for p in map(time_error_point, frontier.get("paper_supersampling") or [])
                     if p is not None), key=lambda q: q[0])
     if paper:
         xs_all.extend(p[0] for p in paper)
@@ -89,7 +89,7 @@ def plot_time_error(frontier: dict, path: Path) -> None:
                 label="paper-style SS$_N$ (independent jitter)")
     ss = []
     for v in frontier.get("supersampling") or []:
-        p = _point(v)
+        p = time_error_point(v)
         if p is not None:
             ss.append((p[0], p[1], v))
     ss.sort(key=lambda q: (q[2].get("samples") or 0, q[0]))
@@ -108,7 +108,7 @@ def plot_time_error(frontier: dict, path: Path) -> None:
             ax.annotate(text, (x, y), xytext=(5, -11), textcoords="offset points", fontsize=8,
                         color="tab:green")
 
-    plain = _point(frontier.get("plain"))
+    plain = time_error_point(frontier.get("plain"))
     if plain is not None:
         xs_all.append(plain[0])
         ys_all.append(plain[1])

@@ -1,6 +1,7 @@
 """The report of a tuning result directory DIR: from DIR/frontier.json, the time–error plot
 (DIR/time_error.png), the rule-usage statistics (DIR/rule_usage.json and .md) and a
-self-contained DIR/report.html (inline CSS, no scripts, images by relative path).
+self-contained DIR/report.html (inline CSS, images by relative path, and the live view's
+script and shaders inline: tuner/viewer.py).
 
 It displays what the tuner measured and decided (docs/benchmark.md#reported-error-and-time); it computes nothing
 but the rule shares and formatting. Every failure in the file is listed, none is dropped."""
@@ -17,6 +18,7 @@ from shd_lang.fileio import atomic_write
 
 from .plot import NOISE_FLOOR, plot_time_error, title_of
 from .rule_usage import gene_shares, rule_usage, usage_table_html, usage_table_markdown
+from .viewer import VIEWER_CSS, viewer_section
 
 FRONTIER_NAME = "frontier.json"
 PLOT_NAME = "time_error.png"
@@ -131,6 +133,7 @@ def at_time(values: dict | None, t):
     return None
 
 
+FLAVOR_NAMES = {"shadertoy": "Shadertoy", "glsl330": "GLSL 3.30", "es300": "WebGL2"}
 KIND_NAMES = {"plain": "plain", "ss": "supersampling", "paper_ss": "paper-style supersampling",
               "ours": "ours", "dorn": "dorn"}
 
@@ -521,14 +524,17 @@ def variants_section(data: dict) -> str:
                   f"<td>{fmt_err(v.get('transfer_error'))}</td>",
                   f"<td>{fmt_int(v.get('nan'))}</td>",
                   f"<td>{link(v.get('schedule'), 'JSON')}"
-                  + (f", {link(v.get('c'), 'C')}" if v.get("c") else "") + "</td>"]
+                  + (f", {link(v.get('c'), 'C')}" if v.get("c") else "")
+                  + "".join(f", {link(path, FLAVOR_NAMES.get(fl, fl))}"
+                            for fl, path in (v.get("glsl") or {}).items()) + "</td>"]
         cls = f' class="{" ".join(classes)}"' if classes else ""
         out.append(f"<tr{cls}>" + "".join(cells) + "</tr>")
     out.append("</tbody></table>")
     out.append('<p class="note">Ratio: frame time over the plain shader’s, with the paper’s '
                "rounded integer in brackets. Highlighted: the headline variants. Transfer: the "
                "schedule tuned on path 1, applied unchanged to path 2. C: the variant as one "
-               "standalone C file (docs/backend_c.md#taking-a-tuned-shader-out).</p>")
+               "standalone C file (docs/backend_c.md#taking-a-tuned-shader-out); Shadertoy, GLSL 3.30, "
+               "WebGL2: the variant as a GLSL fragment shader (docs/backend_glsl.md).</p>")
     return "\n".join(out)
 
 
@@ -647,10 +653,12 @@ def render_html(data: dict, usage: dict, dir: Path, plot_error: str | None = Non
     body = [f"<h1>shd tune: {esc(title_of(data))}</h1>", intro_section(data),
             crops_section(data, Path(dir)), headline_section(data),
             header_section(data), plot_section(data, plot_error),
+            viewer_section(data, Path(dir), at_time(data.get("truth_images"),
+                                                    (data.get("frame") or {}).get("time_frame"))),
             variants_section(data), images_section(data, Path(dir)), usage_section(usage),
             failures_section(data)]
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-            f"<title>shd tune: {esc(title_of(data))}</title>\n<style>\n{CSS}\n</style>\n"
+            f"<title>shd tune: {esc(title_of(data))}</title>\n<style>\n{CSS}{VIEWER_CSS}\n</style>\n"
             "</head>\n<body>\n" + "\n".join(body)
             + f'\n<p class="note">Written from {esc(FRONTIER_NAME)} (version '
               f"{esc(data.get('version'))}).</p>\n</body>\n</html>\n")

@@ -22,6 +22,8 @@ from pathlib import Path
 from typing import Protocol
 
 from shd_backend_c import api as backend
+from shd_backend_glsl.api import source as glsl_source
+from shd_backend_glsl.emit import FRAME_FLAVORS
 from shd_lang import patterns
 from shd_lang.binding import Binding
 from shd_lang.diagnostics import InputError
@@ -30,7 +32,7 @@ from shd_lang.nan_report import lines, summary
 from shd_lang.scene import Scene, compile_scene
 from shd_lang.variant import Choice, variant
 from shd_render.denoise import DenoiseUnavailable, require_denoiser
-from shd_render.frame import variant_seed
+from shd_render.frame import Frame, variant_seed
 from shd_render.images import write_image
 from shd_render.nan_debug import bad_pixels, trace_frame
 from shd_render.truth import program_key
@@ -268,6 +270,18 @@ def _search_stats(state: dict, archive: Archive, outcomes: dict,
     return stats
 
 
+def _write_glsl(v, glsl_dir: Path, stem: str) -> dict[str, str]:
+    """The variant in every GLSL flavor (docs/backend_glsl.md), by flavor: paths relative to
+    the tune's directory. The Shadertoy one fits the scene's view to the canvas."""
+    view = (Frame().width, Frame().height)
+    out = {}
+    for flavor in FRAME_FLAVORS:
+        atomic_write(glsl_dir / f"{stem}.{flavor}.glsl",
+                     glsl_source(v, flavor, view if flavor == "shadertoy" else None))
+        out[flavor] = f"glsl/{stem}.{flavor}.glsl"
+    return out
+
+
 def _remeasure(config: TuneConfig, out: Path, problem: Problem, archive: Archive,
                searches: list[SearchConfig], ui: UI) -> dict:
     s = config.frames
@@ -275,7 +289,8 @@ def _remeasure(config: TuneConfig, out: Path, problem: Problem, archive: Archive
     images = out / "images"
     sched_dir = out / "schedules"
     c_dir = out / "c"
-    for d in (images, sched_dir, c_dir):
+    glsl_dir = out / "glsl"
+    for d in (images, sched_dir, c_dir, glsl_dir):
         d.mkdir(exist_ok=True)
     failures = [{"search": r.search, "id": r.id, "reason": r.fitness.reason, "genome": r.genome}
                 for r in archive.records if not r.fitness.ok]
@@ -317,15 +332,17 @@ def _remeasure(config: TuneConfig, out: Path, problem: Problem, archive: Archive
                                  "genome": label})
             return row
 
-        plain = measured("plain", "plain", variant(dag, binding))
+        v_plain = variant(dag, binding)
+        plain = measured("plain", "plain", v_plain, glsl=_write_glsl(v_plain, glsl_dir, "plain"))
         ss = {kind: [] for kind in SS_KINDS}
         main_frame = s.frame(s.time_frame, s.paths[0])
         for kind, (pattern, suffix) in SS_KINDS.items():
             for n in SS_COUNTS:
                 choice = Choice.supersample(n, pattern)
                 v = variant(dag, binding, choice, variant_seed(choice, main_frame))
+                glsl = {} if pattern == "random" else _write_glsl(v, glsl_dir, f"ss{n}-{pattern}")
                 ss[kind].append(measured(f"SS{n}{suffix}", f"ss{n}-{pattern}", v, samples=n,
-                                         pattern=pattern))
+                                         pattern=pattern, glsl=glsl))
         fronts = {}
         programs = {}
         for name, front in tuning_fronts.items():
@@ -337,11 +354,12 @@ def _remeasure(config: TuneConfig, out: Path, problem: Problem, archive: Archive
                 atomic_write(sched_dir / f"{name}-{rid}.json", schedule.dumps() + "\n")
                 v = variant(dag, binding, Choice.smooth(schedule))
                 atomic_write(c_dir / f"{name}-{rid}.c", backend.standalone(backend.source(v)))
+                glsl = _write_glsl(v, glsl_dir, f"{name}-{rid}")
                 programs[(name, rid)] = v
                 fams, rhos = family_counts(genome, problem.space)
                 rows.append(measured(f"{name} #{rid}", f"{name}-{rid}", v, id=rid,
                                      schedule=f"schedules/{name}-{rid}.json",
-                                     c=f"c/{name}-{rid}.c",
+                                     c=f"c/{name}-{rid}.c", glsl=glsl,
                                      tuning={"time_us": r.fitness.time, "error": r.fitness.error},
                                      genes=fams, rho=rhos))
             fronts[name] = rows
