@@ -5,9 +5,9 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: run test test-all clean
+.PHONY: run test test-all clean debs
 
-EXTRAS     := images,test,plot,dask,repl,denoise,qmc
+EXTRAS     := images,test,plot,dask,repl,denoise,qmc,gpu,browser
 RUN_EXTRAS := images,plot
 RUN_STAMP  := $(VENV)/.installed-run-stamp
 
@@ -49,13 +49,29 @@ PYTEST  := $(BIN)/python -m pytest -n $(WORKERS) --dist loadgroup $(PYTEST_ARGS)
 # Bytecode first: every worker and every shd the tests start then reads it, even where
 # PYTHONDONTWRITEBYTECODE is set (it is on some machines; Python then recompiles each file
 # in each process).
-COMPILE := $(BIN)/python -m compileall -q -j 0 lang backend_c render tuner cli bench tests
+COMPILE := $(BIN)/python -m compileall -q -j 0 lang backend_c backend_glsl render tuner cli bench tests
 
-test: $(STAMP)
+# What the GLSL tests draw with (a software OpenGL through EGL: Mesa's llvmpipe), check with
+# (glslangValidator) and view the report in (chromium, for WebGL2): installed when missing
+# and make runs as root on Debian; otherwise those tests skip, saying what to install.
+DEB_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 glslang-tools chromium
+
+debs:
+	@missing=$$(for p in $(DEB_PACKAGES); do dpkg-query -W -f='$${db:Status-Status}\n' $$p 2>/dev/null \
+	    | grep -qx installed || echo $$p; done); \
+	if [ -z "$$missing" ]; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "installing Debian packages:" $$missing; \
+	    export DEBIAN_FRONTEND=noninteractive; \
+	    apt-get install -y -qq --no-install-recommends $$missing >/dev/null 2>&1 || \
+	    { apt-get update -qq >/dev/null && apt-get install -y -qq --no-install-recommends $$missing >/dev/null; }; \
+	else echo "note: Debian packages missing:" $$missing "(the GLSL tests will skip; as root, make test installs them)"; fi
+
+test: $(STAMP) debs
 	@$(COMPILE)
 	$(PYTEST)
 
-test-all: $(STAMP)
+test-all: $(STAMP) debs
 	@$(COMPILE)
 	$(PYTEST) -m ''
 
