@@ -22,7 +22,7 @@ from shd_lang.nan_trace import trace
 from shd_lang.rules.table import rules_table
 from shd_lang.types import BOOL
 from shd_lang.variant import Choice, Variant, variant
-from shd_render.frame import Frame, variant_seed
+from shd_render.frame import Frame, sample_values, variant_seed
 from shd_render.points import run
 from shd_render.truth import point_truth
 
@@ -185,7 +185,9 @@ def cmd_emit_c(args) -> int:
         choice = Choice.smooth("gaussian")
     choice = choice or Choice.plain()
     # the seed `shd render` draws with at its default frame, so the two give the same image
-    v = variant(dag, binding, choice, variant_seed(choice, Frame()), variance=not args.no_variance)
+    v = variant(dag, binding, choice, variant_seed(choice, Frame()), variance=not args.no_variance,
+                sample_points=sample_values(Frame(), [d.name for d in dag.inputs]) if args.scene
+                else None)
     out = check_output(Path(args.output), "-o", [args.file, args.schedule, *program_files(dag)])
     text = c_source(v)
     if args.standalone:
@@ -208,7 +210,8 @@ def cmd_emit_glsl(args) -> int:
         fit = parse_size(args.fit, "--fit")
     elif args.scene and args.flavor == "shadertoy":
         fit = (Frame().width, Frame().height)  # a scene's view, on whatever canvas Shadertoy has
-    v = variant(bound.dag, bound.binding, choice, variant_seed(choice, Frame()))
+    v = variant(bound.dag, bound.binding, choice, variant_seed(choice, Frame()),
+                sample_points=sample_values(Frame(), [d.name for d in bound.dag.inputs]))
     out = check_output(Path(args.output), "-o",
                        [args.file, args.schedule, *program_files(bound.dag)])
     text = glsl_source(v, args.flavor, fit, path=float(args.camera_path))

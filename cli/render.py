@@ -11,7 +11,7 @@ from shd_lang.nan_report import lines as nan_lines
 from shd_lang.variant import Choice, variant
 from shd_render.denoise import DenoiseUnavailable, require_denoiser, timed_denoise
 from shd_render.image_error import heat_map, rmse
-from shd_render.frame import Frame, render, variant_seed
+from shd_render.frame import Frame, render, sample_values, variant_seed
 from shd_render.images import SUFFIXES, read_image, write_image
 from shd_render.nan_debug import trace_frame
 from shd_render.truth import ground_truth
@@ -89,7 +89,8 @@ def cmd_render(args) -> int:
         what = (f"ground truth, 2 x {args.samples} samples, its own RMSE {t.own_rmse:.2g}"
                 + (" (cached)" if t.cached else ""))
     else:
-        v = variant(dag, binding, choice, variant_seed(choice, frame))
+        v = variant(dag, binding, choice, variant_seed(choice, frame),
+                    sample_points=sample_values(frame, [d.name for d in dag.inputs]))
         what = describe(args, choice)
         result = render(v, frame, args.backend, args.threads)
         image, seconds = result.image, result.seconds

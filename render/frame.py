@@ -54,6 +54,17 @@ def variant_seed(choice: Choice, frame: Frame) -> int:
     return stream_seed(STREAM_SS, frame) if choice.mode == "supersample" else 0
 
 
+def sample_values(frame: Frame, names, count: int = 256) -> dict[str, np.ndarray]:
+    """Representative values of the inputs `names` over a frame, for rho=sampled choices
+    whose schedule carries no correlation table (one saved before tunes recorded it): about
+    `count` pixel centres spread evenly over the frame, with its t and path."""
+    x, y = frame.pixels()
+    idx = np.unique(np.linspace(0, x.size - 1, min(count, x.size)).round().astype(int))
+    every = {"x": x[idx], "y": y[idx], "t": np.full(idx.size, frame.time),
+             "path": np.full(idx.size, float(frame.path))}
+    return {n: every[n] for n in names if n in every}
+
+
 def frame_values(frame: Frame) -> dict[str, object]:
     """Every input a frame feeds, by name: the pixel centres, t and the camera path."""
     x, y = frame.pixels()

@@ -173,3 +173,34 @@ def test_a_compile_error_in_generated_glsl_names_the_shader_and_the_line(glctx):
         gl.compile_shader(bad, "broken.shd")
     text = str(e.value)
     assert "broken.shd" in text and f"generated line {at + 2}: float broken = ;" in text
+
+
+def test_the_shadertoy_export_of_a_committed_tuned_schedule_renders_like_c(glctx, tmp_path, capsys):
+    """The issue's acceptance: shd emit-glsl of results/tune's checkerboard Ours* in the
+    shadertoy flavor, drawn as Shadertoy draws it (its header and main around mainImage) on a
+    480 x 320 canvas, against the C render of the same schedule."""
+    from helpers import shd
+    from shd_backend_glsl.emit import Shader
+    from shd_render.frame import sample_values
+
+    tune = ROOT / "results" / "tune" / "checkerboard-plane-none"
+    star = json.loads((tune / "frontier.json").read_text())["headline"]["ours_star"]
+    schedule = tune / "schedules" / f"ours-{star}.json"
+    out = tmp_path / "cb.glsl"
+    code, _, err = shd(capsys, "emit-glsl", ROOT / "examples" / "checkerboard.shd", "--scene",
+                       "plane", "--schedule", schedule, "--flavor", "shadertoy", "-o", out)
+    assert code == 0, err
+    frame = Frame(480, 320, 0.0, 1)
+    c = gl.compile_shader(Shader(out.read_text(), "shadertoy", None, {}), out.name)
+    c.set("iResolution", (480.0, 320.0, 1.0))
+    c.set("iTime", 0.0)
+    got = gl.draw(c, 480, 320)[::-1, :, :3].astype(np.float64)
+    bound = compile_scene(ROOT / "examples" / "checkerboard.shd", Scene("plane", "none"))
+    v = variant(bound.dag, bound.binding,
+                Choice.smooth(Schedule.from_json(json.loads(schedule.read_text()))),
+                sample_points=sample_values(Frame(), [d.name for d in bound.dag.inputs]))
+    want = render(v, frame, "c").image
+    assert not np.isnan(got).any()
+    d = np.abs(np.clip(got, 0, 1) - np.clip(want, 0, 1))
+    rmse = float(np.sqrt(np.mean(d ** 2)))
+    assert rmse <= 1e-4, f"RMSE {rmse:.3g}, {(d.max(axis=2) > 1e-3).sum()} pixels over 1e-3"
