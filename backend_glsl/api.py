@@ -6,6 +6,7 @@
                                interpreter
     render_frame(v, frame)     a frame (H, W, 3) drawn by a frame flavor: what `shd render
                                --backend glsl` and the report's comparisons use
+    time_points, time_frames   draws timed with glFinish: `shd tune --time-on glsl`
 Everything runs in float32 on the GL implementation at hand (gl.py); results come back as
 float64 arrays for comparison with the other backends.
 """
@@ -48,35 +49,56 @@ def compiled(s: Shader, name: str) -> gl.Compiled:
     return gl.Compiled(s, c.program, c.vao)
 
 
+class _Points:
+    """A variant's points flavor set up for n points: compiled, inputs in a texture."""
+
+    def __init__(self, v: Variant, values, n: int, point0: int = 0):
+        var, uni = v.pack({d.name: values[d.name] for d in v.dag.inputs}, n)
+        self.c = compiled(shader(v, "points"), _name(v))
+        self.n, self.outputs = n, v.layout.outputs
+        self.width = max(1, min(n, MAX_WIDTH))
+        self.rows = -(-n // self.width)
+        grid = np.zeros((max(1, var.shape[0]) * self.rows, self.width), dtype=np.float32)
+        for k in range(var.shape[0]):
+            padded = np.zeros(self.rows * self.width)
+            padded[:n] = var[k]
+            grid[k * self.rows:(k + 1) * self.rows] = padded.reshape(self.rows, self.width)
+        self.tex = gl.input_texture(grid)
+        for name, value in (("shd_inputs", 0), ("shd_width", self.width), ("shd_rows", self.rows),
+                            ("shd_point0", float(point0)), ("shd_uniforms", list(uni) or [0.0]),
+                            ("shd_lane0", 0)):
+            self.c.set(name, value)
+
+    def lanes(self, lane0: int) -> np.ndarray:
+        self.c.set("shd_lane0", lane0)
+        img = gl.draw(self.c, self.width, self.rows, textures=[(0, self.tex)])
+        return img.reshape(self.rows * self.width, 4)[:self.n].astype(np.float64)
+
+    def close(self) -> None:
+        self.tex.release()
+
+
 def run_points(v: Variant, values, n: int, point0: int = 0) -> np.ndarray:
     """The variant's output lanes (lanes, n) at n points, evaluated in float32 on GL."""
-    var, uni = v.pack({d.name: values[d.name] for d in v.dag.inputs}, n)
-    c = compiled(shader(v, "points"), _name(v))
-    width = max(1, min(n, MAX_WIDTH))
-    rows = -(-n // width)
-    lanes = max(1, var.shape[0])
-    grid = np.zeros((lanes * rows, width), dtype=np.float32)
-    for k in range(var.shape[0]):
-        padded = np.zeros(rows * width)
-        padded[:n] = var[k]
-        grid[k * rows:(k + 1) * rows] = padded.reshape(rows, width)
-    tex = gl.input_texture(grid)
+    pts = _Points(v, values, n, point0)
     try:
-        c.set("shd_inputs", 0)
-        c.set("shd_width", width)
-        c.set("shd_rows", rows)
-        c.set("shd_point0", float(point0))
-        c.set("shd_uniforms", list(uni) or [0.0])
         out = np.empty((v.layout.outputs, n))
         for lane0 in range(0, v.layout.outputs, 4):
-            c.set("shd_lane0", lane0)
-            img = gl.draw(c, width, rows, textures=[(0, tex)])
-            flat = img.reshape(rows * width, 4)[:n].astype(np.float64)
             top = min(4, v.layout.outputs - lane0)
-            out[lane0:lane0 + top] = flat[:, :top].T
+            out[lane0:lane0 + top] = pts.lanes(lane0)[:, :top].T
         return out
     finally:
-        tex.release()
+        pts.close()
+
+
+def time_points(v: Variant, values, n: int, repeats: int) -> list[float]:
+    """Seconds of each of `repeats` draws of the variant's first four lanes at n points (after
+    a warm-up), each ended by glFinish: the search's timing under `shd tune --time-on glsl`."""
+    pts = _Points(v, values, n)
+    try:
+        return gl.timed_draws(pts.c, pts.width, pts.rows, repeats, textures=[(0, pts.tex)])
+    finally:
+        pts.close()
 
 
 def frame_uniforms(s: Shader, frame) -> dict[str, float]:
@@ -90,8 +112,7 @@ def frame_uniforms(s: Shader, frame) -> dict[str, float]:
     return out
 
 
-def render_frame(v: Variant, frame, flavor: str = "glsl330") -> np.ndarray:
-    """The variant's means drawn as a frame: (H, W, 3) float64, row 0 the top row."""
+def _frame_program(v: Variant, frame, flavor: str) -> gl.Compiled:
     s = shader(v, flavor, path=float(frame.path))
     c = compiled(s, _name(v))
     for uniform, value in frame_uniforms(s, frame).items():
@@ -102,5 +123,22 @@ def render_frame(v: Variant, frame, flavor: str = "glsl330") -> np.ndarray:
         c.set("iTime", float(frame.time))
     else:
         c.set("shd_resolution", (float(frame.width), float(frame.height)))
-    img = gl.draw(c, frame.width, frame.height)
+    return c
+
+
+def render_frame(v: Variant, frame, flavor: str = "glsl330") -> np.ndarray:
+    """The variant's means drawn as a frame: (H, W, 3) float64, row 0 the top row."""
+    img = gl.draw(_frame_program(v, frame, flavor), frame.width, frame.height)
     return img[::-1, :, :3].astype(np.float64)
+
+
+def time_frames(variants: list[Variant], frame, repeats: int) -> list[list[float]]:
+    """Milliseconds of each variant's frame draws, `repeats` rounds taking turns (A B C A B
+    C ...), each draw after an untimed one and ended by glFinish: the re-measurement's
+    timing under `shd tune --time-on glsl`."""
+    programs = [_frame_program(v, frame, "glsl330") for v in variants]
+    out: list[list[float]] = [[] for _ in variants]
+    for _ in range(repeats):
+        for k, c in enumerate(programs):
+            out[k].append(gl.timed_draws(c, frame.width, frame.height, 1)[0] * 1e3)
+    return out

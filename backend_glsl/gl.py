@@ -146,7 +146,7 @@ def draw(c: Compiled, width: int, height: int, textures=(), finish: bool = True)
     return np.frombuffer(data, dtype=np.float32).reshape(height, width, 4).copy()
 
 
-def timed_draws(c: Compiled, width: int, height: int, repeats: int) -> list[float]:
+def timed_draws(c: Compiled, width: int, height: int, repeats: int, textures=()) -> list[float]:
     """Seconds of each of `repeats` draws (after a warm-up), each ended by glFinish."""
     import moderngl
 
@@ -156,6 +156,9 @@ def timed_draws(c: Compiled, width: int, height: int, repeats: int) -> list[floa
     out = []
     try:
         fbo.use()
+        for loc, tex in textures:
+            tex.use(location=loc)
+        ctx.finish()
         for k in range(repeats + 1):
             start = time.perf_counter()
             c.vao.render(moderngl.TRIANGLES, vertices=3)

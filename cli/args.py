@@ -269,6 +269,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "median of its rounds (default: 5)")
     t.add_argument("--threads", type=int, default=0,
                    help="threads of the multi-threaded frame time (default: all cores)")
+    t.add_argument("--time-on", choices=("c", "glsl"), default="c",
+                   help="what variants are timed as: c (default: the C backend, 1 and THREADS "
+                   "threads) or glsl (GLSL draws on the OpenGL at hand, ended by glFinish, so "
+                   "the frontier is tuned for that GPU; on llvmpipe these are CPU timings). "
+                   "Errors are the C renders' either way")
     t.add_argument("--executor", metavar="process|tcp://HOST:PORT",
                    help="where variants are compiled and evaluated: a local process pool "
                    "(default) or a Dask distributed scheduler (needs shd-smooth[dask])")

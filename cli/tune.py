@@ -8,6 +8,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from shd_backend_glsl import gl
 from shd_lang.diagnostics import InputError
 from shd_tuner.problem import TuningSet
 from shd_tuner.remeasure import FrameSettings
@@ -85,16 +86,20 @@ def cmd_tune(args) -> int:
     denoise = tuple(denoise_args.settings(args.denoise, args.denoise_coarse,
                                           args.denoise_levels))
     threads = args.threads or os.cpu_count() or 1
+    if args.time_on == "glsl":
+        gl.context()  # GlUnavailable (what to install) before anything is tuned
+
     config = TuneConfig(
         shader=args.file, geometry=args.scene, parallax=args.parallax,
         population=args.population, generations=args.generations, seed=args.seed,
         minutes=args.minutes, dorn_share=args.dorn_share, dorn=not args.no_dorn,
         tuning=TuningSet(width, height, args.points, args.truth_samples),
         frames=FrameSettings(width, height, truth_samples=args.truth_samples,
-                             repeats=args.repeats, threads=threads),
+                             repeats=args.repeats, threads=threads, time_on=args.time_on),
         executor=args.executor, workers=args.workers, variant_timeout=args.variant_timeout,
         variant_memory=memory,
         denoise=denoise, search=not args.no_search, debug_nan=args.debug_nan,
+        time_on=args.time_on,
         command=" ".join(["shd", "tune", *map(shlex.quote, sys.argv[2:])]))
     ui = BarUI(enabled=not args.quiet)
     try:

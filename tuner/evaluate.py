@@ -28,7 +28,11 @@ from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import Sequence
 
+import numpy as np
+
 from shd_backend_c import api as backend
+from shd_backend_glsl.api import time_points
+from shd_lang.diagnostics import InputError, InternalError
 
 from . import worker
 from .archive import Fitness
@@ -50,6 +54,7 @@ class CEvaluator:
     repeats: int = 5
     memory: int | None = None  # bytes a measuring process may take; None: no limit
     screen: bool = True  # False: build and time every variant (the full evaluation)
+    time_on: str = "c"  # "glsl": time on the tuning points as GLSL draws, in this process
     known: dict[str, Fitness] = field(default_factory=dict)  # by program key
     model: CostModel = field(default_factory=CostModel)
     measured: int = 0  # programs built and timed by this evaluator
@@ -189,9 +194,12 @@ class CEvaluator:
         start = time.monotonic()
         for key, (source, layout, varying, uniform) in programs.items():  # timing, one at a time
             prof = pending[key][0]
-            fut = self.executor.submit(worker.run_timing, source, layout, varying, uniform,
-                                       self.timeout, self.repeats, 1, self.memory)
-            ok, value = _result(fut)
+            if self.time_on == "glsl":
+                ok, value = self._time_glsl(build[key][0])
+            else:
+                fut = self.executor.submit(worker.run_timing, source, layout, varying, uniform,
+                                           self.timeout, self.repeats, 1, self.memory)
+                ok, value = _result(fut)
             err, nan = errors[key]
             if ok:
                 self.model.observe(prof, value)
@@ -199,6 +207,18 @@ class CEvaluator:
                                if ok else Fitness.failed(f"timing: {value}", key))
         self.measured += len(pending)
         self.phases["time"] += time.monotonic() - start
+
+
+    def _time_glsl(self, genome: Genome) -> tuple[bool, object]:
+        """(True, seconds per tuning point) of the genome's variant drawn as GLSL (the median
+        of `repeats` draws over the tuning points), or (False, the reason)."""
+        v = self.problem.variant(genome)
+        n = self.problem.points.shape[1]
+        try:
+            runs = time_points(v, self.problem.values(), n, self.repeats)
+        except (InputError, InternalError) as e:
+            return False, str(e).splitlines()[0]
+        return True, float(np.median(runs)) / n
 
 
 class _Then:

@@ -25,7 +25,9 @@ import numpy as np
 
 from shd_backend_c.api import (InterleavedJob, Job, MeasurePool, Timed, build_or_reason,
                                 key as source_key, source)
+from shd_backend_glsl.api import shader as glsl_shader, time_frames
 from shd_lang.binding import Binding
+from shd_lang.diagnostics import InputError, InternalError
 from shd_lang.dag import Dag
 from shd_lang.variant import Variant
 from shd_render.denoise import denoise, timed_denoise
@@ -45,13 +47,15 @@ class FrameSettings:
     truth_samples: int = SAMPLES
     repeats: int = 5
     threads: int = 2
+    time_on: str = "c"  # "glsl": frame times are GLSL draws (one number: no thread count)
 
     def frame(self, time: float, path: int) -> Frame:
         return Frame(self.width, self.height, time, path)
 
     def key(self) -> str:
         return json.dumps([self.width, self.height, self.times, self.time_frame, self.paths,
-                           self.truth_samples, self.repeats, self.threads])
+                           self.truth_samples, self.repeats, self.threads]
+                          + ([self.time_on] if self.time_on != "c" else []))
 
 
 @dataclass
@@ -186,6 +190,8 @@ class FrameHarness:
         t = time_frame path-1 frame (shd_backend_c InterleavedJob): `repeats` rounds, each
         timed run right after an untimed run of the same program."""
         s = self.s
+        if s.time_on == "glsl":
+            return self._time_glsl(variants)
         n = s.width * s.height
         entries, where, out = [], [], []
         for v in variants:
@@ -208,6 +214,29 @@ class FrameHarness:
             one, many = ([float(x) for x in m.runs[2 * k + j] * n * 1e3] for j in (0, 1))
             out[i] = {"frame_ms": float(np.median(one)), "frame_ms_threads": float(np.median(many)),
                       "frame_ms_runs": one, "frame_ms_threads_runs": many}
+        return out
+
+    def _time_glsl(self, variants: list[Variant]) -> list[dict | str]:
+        """`time` on the GPU: each variant's t = time_frame path-1 frame drawn as GLSL, rounds
+        taking turns (shd_backend_glsl.api.time_frames)."""
+        s = self.s
+        out: list[dict | str | None] = [None] * len(variants)
+        timable = []
+        for k, v in enumerate(variants):  # the paper-style baseline has no GLSL: not timed
+            try:
+                glsl_shader(v, "glsl330")
+                timable.append(k)
+            except InputError as e:
+                out[k] = f"not timed on GLSL: {e}"
+        try:
+            runs = time_frames([variants[k] for k in timable],
+                               s.frame(s.time_frame, s.paths[0]), s.repeats)
+        except InternalError as e:  # a shader that does not compile fails them all
+            runs = [f"timing: {e}"] * len(timable)
+        for k, r in zip(timable, runs):
+            out[k] = r if isinstance(r, str) else {
+                "frame_ms": float(np.median(r)), "frame_ms_threads": None, "frame_ms_runs": r,
+                "frame_ms_threads_runs": None}
         return out
 
     def _frames(self, lib: str, v: Variant, main: np.ndarray | None = None

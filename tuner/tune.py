@@ -23,6 +23,7 @@ from typing import Protocol
 
 from shd_backend_c import api as backend
 from shd_backend_glsl.api import source as glsl_source
+from shd_backend_glsl.gl import renderer as gl_renderer
 from shd_backend_glsl.emit import FRAME_FLAVORS
 from shd_lang import patterns
 from shd_lang.binding import Binding
@@ -81,6 +82,7 @@ class TuneConfig:
     denoise: tuple = ()
     search: bool = True  # False: re-measure an existing tune's frontiers without searching
     debug_nan: bool = False  # trace re-measured variants with NaN/infinite pixels to a node
+    time_on: str = "c"  # "glsl": time variants as GLSL draws (docs/tuning.md#timing-on-a-gpu)
 
     def identity(self, key: str) -> dict:
         """What must match for a directory to be resumed: what the archive's fitnesses and the
@@ -88,7 +90,8 @@ class TuneConfig:
         return json.loads(json.dumps(
             {"program": key, "geometry": self.geometry, "parallax": self.parallax,
              "seed": self.seed, "population": self.population,
-             "tuning": asdict(self.tuning)}))
+             "tuning": asdict(self.tuning),
+             **({"time_on": self.time_on} if self.time_on != "c" else {})}))
 
 
 class UI(Protocol):
@@ -207,7 +210,7 @@ def _search(config: TuneConfig, out: Path, dag, binding: Binding, key: str, stat
                                         population=config.population,
                                         generations=config.generations, seed=config.seed))
     evaluator = CEvaluator(problem, ex, timeout=config.variant_timeout,
-                           memory=config.variant_memory)
+                           memory=config.variant_memory, time_on=config.time_on)
     for r in archive.records:  # one program is evaluated once, across sessions too
         if r.fitness.program:
             evaluator.known.setdefault(r.fitness.program, r.fitness)
@@ -426,7 +429,8 @@ def _remeasure(config: TuneConfig, out: Path, problem: Problem, archive: Archive
                            "truth_samples": config.tuning.truth_samples,
                            "truth_rmse": problem.truth_rmse,
                            "approximable_nodes": len(problem.space)},
-            "machine": machine(), "threads": s.threads,
+            "machine": machine(), "threads": s.threads, "time_on": config.time_on,
+            **({"gl_renderer": gl_renderer()} if config.time_on == "glsl" else {}),
             "truth_images": {f"{s.time_frame:g}": f"images/truth-t{s.time_frame:g}.png"},
             "plain": plain, **ss,
             "ours": final.get("ours", []), "dorn": final.get("dorn", []),
