@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -25,6 +26,16 @@ SHADERS = ("bricks", "checkerboard", "circles", "color_circles", "fire", "quadra
            "zigzag")
 KINDS = ("plain", "gaussian", "tuned", "ss4")
 SCHEDULES = ROOT / "tests" / "golden" / "schedules"
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return f"{line.split(':', 1)[1].strip()}, {os.cpu_count()} cores"
+    except OSError:
+        pass
+    return platform.machine()
 
 
 def choice(kind: str, name: str):
@@ -81,13 +92,14 @@ def main(argv=None) -> int:
                             text=True).stdout.strip()
     meta = {"command": "python bench/glsl_agreement.py " + " ".join(argv or sys.argv[1:]),
             "commit": commit, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-            "renderer": gl.renderer(), "machine": platform.processor() or platform.machine(),
+            "renderer": gl.renderer(), "machine": cpu_model(),
             "frame": {"width": w, "height": h, "time": 0.4, "path": 1}}
     args.output.mkdir(parents=True, exist_ok=True)
     (args.output / "agreement.json").write_text(json.dumps({**meta, "rows": rows}, indent=2) + "\n")
     met = sum(r["rmse"] <= 1e-4 and r["nan"] == 0 for r in rows)
     lines = ["# GLSL against C: the benchmark shaders on the plane", "",
-             f"`{meta['command']}` at commit {commit}, {meta['date']}, on {meta['renderer']}; "
+             f"`{meta['command']}` at commit {commit}, {meta['date']}, on {meta['renderer']} "
+             f"({meta['machine']}); "
              f"frame {w}x{h}, t = 0.4, path 1. RMSE after clamping both images to [0, 1]; "
              "pixels > 1e-3: how many pixels differ by more than 1e-3 in some channel, and the "
              "range of rows they are in (row 0 is the top, near the horizon). The tuned "
