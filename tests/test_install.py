@@ -14,7 +14,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 # What a build of the distribution reads: pyproject.toml (and the README it names) and the
 # packages' folders. Copied, so that the build writes nothing into the repository.
-SOURCES = ("pyproject.toml", "README.md", "lang", "cli", "backend_c", "render", "tuner", "stdlib")
+SOURCES = ("pyproject.toml", "README.md", "lang", "cli", "backend_c", "backend_glsl", "render", "tuner",
+           "stdlib")
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
