@@ -55,7 +55,7 @@ class _Points:
     def __init__(self, v: Variant, values, n: int, point0: int = 0):
         var, uni = v.pack({d.name: values[d.name] for d in v.dag.inputs}, n)
         self.c = compiled(shader(v, "points"), _name(v))
-        self.n, self.outputs = n, v.layout.outputs
+        self.n = n
         self.width = max(1, min(n, MAX_WIDTH))
         self.rows = -(-n // self.width)
         grid = np.zeros((max(1, var.shape[0]) * self.rows, self.width), dtype=np.float32)
@@ -115,14 +115,13 @@ def frame_uniforms(s: Shader, frame) -> dict[str, float]:
 def _frame_program(v: Variant, frame, flavor: str) -> gl.Compiled:
     s = shader(v, flavor, path=float(frame.path))
     c = compiled(s, _name(v))
-    for uniform, value in frame_uniforms(s, frame).items():
-        if flavor != "shadertoy":  # there iTime is set below and the path is a #define
-            c.set(uniform, value)
-    if flavor == "shadertoy":
+    if flavor == "shadertoy":  # t is iTime; the path is the source's #define
         c.set("iResolution", (float(frame.width), float(frame.height), 1.0))
         c.set("iTime", float(frame.time))
-    else:
-        c.set("shd_resolution", (float(frame.width), float(frame.height)))
+        return c
+    for uniform, value in frame_uniforms(s, frame).items():
+        c.set(uniform, value)
+    c.set("shd_resolution", (float(frame.width), float(frame.height)))
     return c
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import re
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -124,11 +125,10 @@ def compile_error(log: str, source: str, offset: int, name: str, flavor: str) ->
     return text
 
 
-def draw(c: Compiled, width: int, height: int, textures=(), finish: bool = True) -> np.ndarray:
-    """One draw of `c` into a width x height RGBA32F target: (height, width, 4) float32,
-    row 0 the bottom row (GL's order). `textures`: (location, moderngl texture) to bind."""
-    import moderngl
-
+@contextmanager
+def _target(width: int, height: int, textures):
+    """A width x height RGBA32F framebuffer in use, `textures` ((location, texture)) bound;
+    released on leaving."""
     ctx = context()
     target = ctx.texture((width, height), 4, dtype="f4")
     fbo = ctx.framebuffer(color_attachments=[target])
@@ -136,38 +136,38 @@ def draw(c: Compiled, width: int, height: int, textures=(), finish: bool = True)
         fbo.use()
         for loc, tex in textures:
             tex.use(location=loc)
-        c.vao.render(moderngl.TRIANGLES, vertices=3)
-        if finish:
-            ctx.finish()
-        data = fbo.read(components=4, dtype="f4")
+        yield fbo
     finally:
         fbo.release()
         target.release()
+
+
+def _render(c: Compiled) -> None:
+    import moderngl
+
+    c.vao.render(moderngl.TRIANGLES, vertices=3)
+    context().finish()
+
+
+def draw(c: Compiled, width: int, height: int, textures=()) -> np.ndarray:
+    """One draw of `c` into a width x height RGBA32F target: (height, width, 4) float32,
+    row 0 the bottom row (GL's order). `textures`: (location, moderngl texture) to bind."""
+    with _target(width, height, textures) as fbo:
+        _render(c)
+        data = fbo.read(components=4, dtype="f4")
     return np.frombuffer(data, dtype=np.float32).reshape(height, width, 4).copy()
 
 
 def timed_draws(c: Compiled, width: int, height: int, repeats: int, textures=()) -> list[float]:
     """Seconds of each of `repeats` draws (after a warm-up), each ended by glFinish."""
-    import moderngl
-
-    ctx = context()
-    target = ctx.texture((width, height), 4, dtype="f4")
-    fbo = ctx.framebuffer(color_attachments=[target])
     out = []
-    try:
-        fbo.use()
-        for loc, tex in textures:
-            tex.use(location=loc)
-        ctx.finish()
+    with _target(width, height, textures):
+        context().finish()
         for k in range(repeats + 1):
             start = time.perf_counter()
-            c.vao.render(moderngl.TRIANGLES, vertices=3)
-            ctx.finish()
+            _render(c)
             if k:
                 out.append(time.perf_counter() - start)
-    finally:
-        fbo.release()
-        target.release()
     return out
 
 

@@ -58,11 +58,10 @@ def sample_values(frame: Frame, names, count: int = 256) -> dict[str, np.ndarray
     """Representative values of the inputs `names` over a frame, for rho=sampled choices
     whose schedule carries no correlation table (one saved before tunes recorded it): about
     `count` pixel centres spread evenly over the frame, with its t and path."""
-    x, y = frame.pixels()
-    idx = np.unique(np.linspace(0, x.size - 1, min(count, x.size)).round().astype(int))
-    every = {"x": x[idx], "y": y[idx], "t": np.full(idx.size, frame.time),
-             "path": np.full(idx.size, float(frame.path))}
-    return {n: every[n] for n in names if n in every}
+    every = frame_values(frame)
+    size = every["x"].size
+    idx = np.unique(np.linspace(0, size - 1, min(count, size)).round().astype(int))
+    return {n: np.broadcast_to(every[n], (size,))[idx] for n in names if n in every}
 
 
 def frame_values(frame: Frame) -> dict[str, object]:

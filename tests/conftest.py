@@ -64,6 +64,17 @@ def shared_dir(name: str) -> Path:
     return path
 
 
+@pytest.fixture(scope="module")
+def glctx():
+    """The headless OpenGL context (backend_glsl/gl.py), or a skip saying what to install."""
+    from shd_backend_glsl import gl
+
+    try:
+        return gl.context()
+    except gl.GlUnavailable as e:
+        pytest.skip(f"needs OpenGL 3.3 through EGL: {e}")
+
+
 @pytest.fixture(scope="session")
 def tiny_tune_master() -> Path:
     """A finished tune (checkerboard on the plane, helpers.TINY, Dorn's search and ours),

@@ -12,6 +12,10 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
+from shd_lang.compile import compile_file
+
 HERE = Path(__file__).parent
 PROGRAMS = sorted((HERE / "programs").glob("*.shd"))
 ERRORS = sorted((HERE / "errors").glob("*.shd"))
@@ -46,6 +50,15 @@ def eval_cases(path: Path) -> tuple[str, list[Case]]:
                 inputs[name] = [number(v) for v in value.split(",")]
             cases.append(Case(inputs, [number(v) for v in m.group(2).split(",")], i))
     return entry, cases
+
+
+def corpus_points(path: Path):
+    """(the program's DAG, its cases' inputs as arrays of one column per case, the count)."""
+    entry, cases = eval_cases(path)
+    dag = compile_file(path, entry)
+    inputs = {d.name: np.array([c.inputs[d.name] * (d.type.lanes if len(c.inputs[d.name]) == 1 else 1)
+                                for c in cases]).T for d in dag.inputs}
+    return dag, inputs, len(cases)
 
 
 def expected_errors(path: Path) -> list[tuple[int, int, str]]:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 
-from corpus import PROGRAMS, eval_cases
+from corpus import PROGRAMS, corpus_points
 from faults import emit_faulty
 from cunits import Library
 from slices import BIG_PROGRAMS, COVER, corpus_params, plain_params
@@ -49,14 +49,6 @@ def assert_agree(a, b, msg="", mc=False):
         scale = min(float(np.max(np.abs(b[finite]))), 1e150)
         atol = 1e-10 * (1.0 + scale * scale)
     np.testing.assert_allclose(a[finite], b[finite], rtol=RTOL, atol=atol, err_msg=msg)
-
-
-def corpus_points(path):
-    entry, cases = eval_cases(path)
-    dag = compile_file(path, entry)
-    inputs = {d.name: np.array([c.inputs[d.name] * (d.type.lanes if len(c.inputs[d.name]) == 1 else 1)
-                                for c in cases]).T for d in dag.inputs}
-    return dag, inputs, len(cases)
 
 
 BY_STEM = {p.stem: p for p in PROGRAMS}

@@ -5,6 +5,7 @@ without OpenGL: tests/test_backend_glsl.py."""
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,12 +13,12 @@ import pytest
 
 moderngl = pytest.importorskip("moderngl")
 
-from corpus import PROGRAMS, eval_cases  # noqa: E402
+from corpus import PROGRAMS, corpus_points  # noqa: E402
 from helpers import every_input_varying  # noqa: E402
 from shd_backend_glsl import gl  # noqa: E402
 from shd_backend_glsl.api import run_points, shader  # noqa: E402
 from shd_lang.binding import Binding  # noqa: E402
-from shd_lang.compile import compile_file, compile_source  # noqa: E402
+from shd_lang.compile import compile_source  # noqa: E402
 from shd_lang.diagnostics import InternalError  # noqa: E402
 from shd_lang.interp import evaluate  # noqa: E402
 from shd_lang.rules.lower import lower  # noqa: E402
@@ -25,19 +26,12 @@ from shd_lang.rules.schedule import Schedule  # noqa: E402
 from shd_lang.scene import Scene, compile_scene  # noqa: E402
 from shd_lang.types import BOOL  # noqa: E402
 from shd_lang.variant import Choice, variant  # noqa: E402
-from shd_render.frame import Frame, render, variant_seed  # noqa: E402
+from shd_render.frame import Frame, render  # noqa: E402
 from slices import BIG_PROGRAMS, SHADERS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-SCHEDULES = Path(__file__).parent / "golden" / "schedules"
-
-
-@pytest.fixture(scope="module")
-def glctx():
-    try:
-        return gl.context()
-    except gl.GlUnavailable as e:
-        pytest.skip(f"needs OpenGL 3.3 through EGL: {e}")
+sys.path.insert(0, str(ROOT / "bench"))
+import glsl_agreement as agreement  # noqa: E402
 
 
 def _pixel(src: str):
@@ -64,14 +58,6 @@ def assert_close32(got, want, msg=""):
     bad = finite & ~ok
     assert not bad.any(), (f"{msg}: {bad.sum()} of {bad.size} differ, worst "
                            f"{got[bad][:3]} vs {want[bad][:3]}")
-
-
-def corpus_points(path):
-    entry, cases = eval_cases(path)
-    dag = compile_file(path, entry)
-    inputs = {d.name: np.array([c.inputs[d.name] * (d.type.lanes if len(c.inputs[d.name]) == 1 else 1)
-                                for c in cases]).T for d in dag.inputs}
-    return dag, inputs, len(cases)
 
 
 SMALL = [p for p in PROGRAMS if p.stem not in BIG_PROGRAMS]
@@ -105,20 +91,6 @@ def test_corpus_smoothed_glsl_matches_interpreter(glctx, stem, rule):
 
 # ---- on OpenGL: the benchmark shaders against the C render --------------------------------
 
-FRAME = Frame(240, 160, 0.4, 1)
-
-
-def tuned_schedule(name: str) -> Schedule:
-    path = SCHEDULES / f"{name}-plane-none.json"
-    return Schedule.from_json(json.loads(path.read_text()))
-
-
-def _choice(kind: str, name: str) -> Choice:
-    return {"plain": lambda: Choice.plain(), "gaussian": lambda: Choice.smooth("gaussian"),
-            "tuned": lambda: Choice.smooth(tuned_schedule(name)),
-            "ss4": lambda: Choice.supersample(4)}[kind]()
-
-
 # The cases that miss the target (RMSE <= 1e-4 against C), as measured in
 # results/glsl/agreement.md, with the pixels that differ by more than 1e-3 there: samples (or,
 # for plain, pixels) that land within float32's rounding of an edge flip to its other side,
@@ -131,18 +103,13 @@ FLIPS = {("bricks", "tuned"): 23, ("bricks", "ss4"): 2, ("checkerboard", "tuned"
          ("quadratic_sine", "ss4"): 1353, ("zigzag", "ss4"): 4}
 
 
-@pytest.mark.parametrize("kind", ["plain", "gaussian", "tuned", "ss4"])
+@pytest.mark.parametrize("kind", agreement.KINDS)
 @pytest.mark.parametrize("name", SHADERS)
 def test_benchmark_shaders_on_the_plane_match_the_c_render(glctx, name, kind):
-    bound = compile_scene(ROOT / "examples" / f"{name}.shd", Scene("plane", "none"))
-    choice = _choice(kind, name)
-    v = variant(bound.dag, bound.binding, choice, variant_seed(choice, FRAME))
-    c = render(v, FRAME, "c").image
-    g = render(v, FRAME, "glsl").image
-    assert not np.isnan(g).any()
-    d = np.abs(np.clip(g, 0, 1) - np.clip(c, 0, 1))
-    rmse = float(np.sqrt(np.mean(d ** 2)))
-    flips = int((d.max(axis=2) > 1e-3).sum())
+    """The comparison of bench/glsl_agreement.py (results/glsl/agreement.md), one case."""
+    r = agreement.compare(name, kind, Frame(240, 160, 0.4, 1))
+    assert r["nan"] == 0
+    rmse, flips = r["rmse"], r["pixels_over_1e-3"]
     if (name, kind) in FLIPS:
         assert flips <= 2 * FLIPS[name, kind], f"{name} {kind}: {flips} pixels differ"
     else:

@@ -12,14 +12,6 @@ from helpers import CHECKER, shd, tiny  # noqa: E402
 from shd_backend_glsl import gl  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def glctx():
-    try:
-        return gl.context()
-    except gl.GlUnavailable as e:
-        pytest.skip(f"needs OpenGL 3.3 through EGL: {e}")
-
-
 def test_a_tune_timed_on_glsl_records_gpu_times(glctx, tmp_path, capsys):
     out = tmp_path / "t"
     code, _, err = shd(capsys, "tune", CHECKER, "--scene", "plane", *tiny(), "--time-on", "glsl",

@@ -19,7 +19,6 @@ moderngl = pytest.importorskip("moderngl")
 
 import hardcases as H  # noqa: E402
 import sweep as S  # noqa: E402
-from shd_backend_glsl import gl  # noqa: E402
 from shd_backend_glsl.api import run_points  # noqa: E402
 from shd_lang.binding import Binding  # noqa: E402
 from shd_lang.variant import variant  # noqa: E402
@@ -45,14 +44,6 @@ def _params():
     firsts = {id(s) for s in FIRST.values()}
     return [pytest.param(s, id=f"{s.op}:{s.expr}",
                          marks=[] if id(s) in firsts else [pytest.mark.slow]) for s in SIGS]
-
-
-@pytest.fixture(scope="module")
-def glctx():
-    try:
-        return gl.context()
-    except gl.GlUnavailable as e:
-        pytest.skip(f"needs OpenGL 3.3 through EGL: {e}")
 
 
 def _float_case(c: dict) -> dict | None:
