@@ -131,13 +131,22 @@ def render_frame(v: Variant, frame, flavor: str = "glsl330") -> np.ndarray:
     return img[::-1, :, :3].astype(np.float64)
 
 
-def time_frames(variants: list[Variant], frame, repeats: int) -> list[list[float]]:
+def time_frames(variants: list[Variant], frame, repeats: int) -> list[list[float] | str]:
     """Milliseconds of each variant's frame draws, `repeats` rounds taking turns (A B C A B
     C ...), each draw after an untimed one and ended by glFinish: the re-measurement's
-    timing under `shd tune --time-on glsl`."""
-    programs = [_frame_program(v, frame, "glsl330") for v in variants]
-    out: list[list[float]] = [[] for _ in variants]
+    timing under `shd tune --time-on glsl`. A variant with no GLSL form (the paper-style
+    baseline) gets the reason instead of its runs."""
+    programs: list[gl.Compiled | None] = []
+    out: list[list[float] | str] = []
+    for v in variants:
+        try:
+            programs.append(_frame_program(v, frame, "glsl330"))
+            out.append([])
+        except InputError as e:
+            programs.append(None)
+            out.append(f"not timed on GLSL: {e}")
     for _ in range(repeats):
         for k, c in enumerate(programs):
-            out[k].append(gl.timed_draws(c, frame.width, frame.height, 1)[0] * 1e3)
+            if c is not None:
+                out[k].append(gl.timed_draws(c, frame.width, frame.height, 1)[0] * 1e3)
     return out

@@ -29,3 +29,19 @@ def test_a_c_timed_tune_is_not_resumed_on_glsl(glctx, tiny_tune, capsys):
     code, _, err = shd(capsys, "tune", CHECKER, "--scene", "plane", *tiny(), "--time-on", "glsl",
                        "-o", tiny_tune)
     assert code != 0 and "time_on" in err, err
+
+
+def test_time_frames_gives_a_reason_for_a_variant_with_no_glsl_form(glctx):
+    """The 'random' pattern has no GLSL form (64-bit hashes): time_frames times the others and
+    names the reason, emitting each shader once."""
+    from shd_backend_glsl.api import time_frames
+    from shd_lang.scene import Scene, compile_scene
+    from shd_lang.variant import Choice, variant
+    from shd_render.frame import Frame
+
+    bound = compile_scene(CHECKER, Scene("plane", "none"))
+    ok = variant(bound.dag, bound.binding)
+    no_glsl = variant(bound.dag, bound.binding, Choice.supersample(4, "random"))
+    runs = time_frames([ok, no_glsl, ok], Frame(32, 24, 0.4, 1), 3)
+    assert [len(r) for r in (runs[0], runs[2])] == [3, 3] and min(runs[0] + runs[2]) > 0
+    assert isinstance(runs[1], str) and runs[1].startswith("not timed on GLSL: the 'random'")

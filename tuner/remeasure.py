@@ -25,9 +25,9 @@ import numpy as np
 
 from shd_backend_c.api import (InterleavedJob, Job, MeasurePool, Timed, build_or_reason,
                                 key as source_key, source)
-from shd_backend_glsl.api import shader as glsl_shader, time_frames
+from shd_backend_glsl.api import time_frames
 from shd_lang.binding import Binding
-from shd_lang.diagnostics import InputError, InternalError
+from shd_lang.diagnostics import InternalError
 from shd_lang.dag import Dag
 from shd_lang.variant import Variant
 from shd_render.denoise import denoise, timed_denoise
@@ -220,24 +220,13 @@ class FrameHarness:
         """`time` on the GPU: each variant's t = time_frame path-1 frame drawn as GLSL, rounds
         taking turns (shd_backend_glsl.api.time_frames)."""
         s = self.s
-        out: list[dict | str | None] = [None] * len(variants)
-        timable = []
-        for k, v in enumerate(variants):  # the paper-style baseline has no GLSL: not timed
-            try:
-                glsl_shader(v, "glsl330")
-                timable.append(k)
-            except InputError as e:
-                out[k] = f"not timed on GLSL: {e}"
         try:
-            runs = time_frames([variants[k] for k in timable],
-                               s.frame(s.time_frame, s.paths[0]), s.repeats)
+            runs = time_frames(variants, s.frame(s.time_frame, s.paths[0]), s.repeats)
         except InternalError as e:  # a shader that does not compile fails them all
-            runs = [f"timing: {e}"] * len(timable)
-        for k, r in zip(timable, runs):
-            out[k] = r if isinstance(r, str) else {
+            runs = [f"timing: {e}"] * len(variants)
+        return [r if isinstance(r, str) else {
                 "frame_ms": float(np.median(r)), "frame_ms_threads": None, "frame_ms_runs": r,
-                "frame_ms_threads_runs": None}
-        return out
+                "frame_ms_threads_runs": None} for r in runs]
 
     def _frames(self, lib: str, v: Variant, main: np.ndarray | None = None
                 ) -> tuple[dict | None, str | None]:
