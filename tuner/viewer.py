@@ -22,7 +22,7 @@ from pathlib import Path
 from .plot import time_error_point
 
 FLAVOR = "es300"
-W_PLOT, H_PLOT, PAD = 560, 300, 44
+W_PLOT, H_PLOT, PAD, PAD_L = 560, 300, 44, 64  # PAD_L: room for the error ticks
 ZOOMS = (1, 2, 4, 8)
 MIN_PANEL_PX = 360  # a small frame starts zoomed in to about this width
 
@@ -56,6 +56,21 @@ def viewer_variants(data: dict, dir: Path) -> list[dict]:
     return out
 
 
+def log_ticks(lo: float, hi: float) -> list[float]:
+    """Tick values for a log axis from 10**lo to 10**hi: steps of 1-2-5 per decade, every
+    digit when the axis spans too little for two of those, only the powers of ten when it
+    spans so much that those would crowd."""
+    def ticks(mantissas):
+        return [m * 10.0 ** e for e in range(math.floor(lo), math.ceil(hi) + 1)
+                for m in mantissas if lo <= math.log10(m) + e <= hi]
+    t = ticks((1, 2, 5))
+    if len(t) < 2:
+        t = ticks(range(1, 10))
+    elif len(t) > 7:
+        t = ticks((1,))
+    return t
+
+
 def _svg_plot(variants: list[dict], star: str | None) -> str:
     pts = [v for v in variants if v["kind"] != "plain"]
     if not pts:
@@ -66,18 +81,34 @@ def _svg_plot(variants: list[dict], star: str | None) -> str:
     y0, y1 = min(ly) - 0.05, max(ly) + 0.05
 
     def at(v):
-        x = PAD + (math.log10(v["ms"]) - x0) / (x1 - x0) * (W_PLOT - 2 * PAD)
-        y = H_PLOT - PAD - (math.log10(max(v["error"], 1e-9)) - y0) / (y1 - y0) * (H_PLOT - 2 * PAD)
-        return x, y
+        return sx(math.log10(v["ms"])), sy(math.log10(max(v["error"], 1e-9)))
+
+    def sx(lx):
+        return PAD_L + (lx - x0) / (x1 - x0) * (W_PLOT - PAD_L - PAD)
+
+    def sy(ly):
+        return H_PLOT - PAD - (ly - y0) / (y1 - y0) * (H_PLOT - 2 * PAD)
 
     colours = {"ours": "#1f77b4", "dorn": "#ff7f0e", "ss": "#2ca02c"}
     out = [f'<svg class="tplot" width="{W_PLOT}" height="{H_PLOT}" viewBox="0 0 {W_PLOT} '
            f'{H_PLOT}" role="img" aria-label="time against error; click a point">',
-           f'<rect x="{PAD}" y="{PAD}" width="{W_PLOT - 2 * PAD}" height="{H_PLOT - 2 * PAD}" '
-           'fill="none" stroke="#999"/>',
-           f'<text x="{W_PLOT / 2}" y="{H_PLOT - 8}" text-anchor="middle">frame ms (log)</text>',
+           f'<rect x="{PAD_L}" y="{PAD}" width="{W_PLOT - PAD_L - PAD}" '
+           f'height="{H_PLOT - 2 * PAD}" fill="none" stroke="#999"/>',
+           f'<text x="{(W_PLOT + PAD_L - PAD) / 2}" y="{H_PLOT - 6}" text-anchor="middle">'
+           'frame ms (log)</text>',
            f'<text x="12" y="{H_PLOT / 2}" transform="rotate(-90 12 {H_PLOT / 2})" '
            'text-anchor="middle">mean error (log)</text>']
+    bottom = H_PLOT - PAD
+    for t in log_ticks(x0, x1):
+        x = sx(math.log10(t))
+        out.append(f'<line class="tick" x1="{x:.1f}" y1="{bottom}" x2="{x:.1f}" '
+                   f'y2="{bottom + 5}" stroke="#999"/><text class="tick" x="{x:.1f}" '
+                   f'y="{bottom + 18}" text-anchor="middle">{t:g}</text>')
+    for t in log_ticks(y0, y1):
+        y = sy(math.log10(t))
+        out.append(f'<line class="tick" x1="{PAD_L - 5}" y1="{y:.1f}" x2="{PAD_L}" '
+                   f'y2="{y:.1f}" stroke="#999"/><text class="tick" x="{PAD_L - 8}" '
+                   f'y="{y + 4:.1f}" text-anchor="end">{t:g}</text>')
     for kind in ("ss", "dorn", "ours"):
         line = sorted((at(v) for v in pts if v["kind"] == kind))
         if len(line) > 1:
