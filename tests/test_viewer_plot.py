@@ -21,3 +21,10 @@ def test_the_plot_labels_both_axes_with_ticks_at_the_points_scale():
     svg = _svg_plot(pts, "ours-1")
     labels = re.findall(r'<text class="tick"[^>]*>([^<]+)</text>', svg)
     assert {"5", "10", "20"} <= set(labels) and {"0.01", "0.02"} <= set(labels), labels
+
+
+def test_the_legend_names_only_the_kinds_the_plot_shows():
+    pts = [{"kind": k, "key": f"{k}-1", "label": k, "ms": ms, "error": 0.05 / ms}
+           for k, ms in (("ours", 2.0), ("ss", 4.0))]
+    legend = re.findall(r'<text class="legend"[^>]*>([^<]+)</text>', _svg_plot(pts, None))
+    assert legend == ["ours", "supersampling"]

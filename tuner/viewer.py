@@ -109,6 +109,14 @@ def _svg_plot(variants: list[dict], star: str | None) -> str:
         out.append(f'<line class="tick" x1="{PAD_L - 5}" y1="{y:.1f}" x2="{PAD_L}" '
                    f'y2="{y:.1f}" stroke="#999"/><text class="tick" x="{PAD_L - 8}" '
                    f'y="{y + 4:.1f}" text-anchor="end">{t:g}</text>')
+    names = {"ours": "ours", "dorn": "Dorn et al.", "ss": "supersampling"}
+    x = PAD_L
+    for kind in ("ours", "dorn", "ss"):  # the legend, above the plot
+        if any(v["kind"] == kind for v in pts):
+            out.append(f'<circle class="legend" cx="{x + 5}" cy="{PAD - 14}" r="5" '
+                       f'fill="{colours[kind]}"/><text class="legend" x="{x + 14}" '
+                       f'y="{PAD - 10}">{names[kind]}</text>')
+            x += 24 + 7 * len(names[kind])
     for kind in ("ss", "dorn", "ours"):
         line = sorted((at(v) for v in pts if v["kind"] == kind))
         if len(line) > 1:
