@@ -5,6 +5,8 @@ without OpenGL: tests/test_backend_glsl.py."""
 from __future__ import annotations
 
 import json
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -145,7 +147,8 @@ def test_a_compile_error_in_generated_glsl_names_the_shader_and_the_line(glctx):
 def test_the_shadertoy_export_of_a_committed_tuned_schedule_renders_like_c(glctx, tmp_path, capsys):
     """The issue's acceptance: shd emit-glsl of results/tune's checkerboard Ours* in the
     shadertoy flavor, drawn as Shadertoy draws it (its header and main around mainImage) on a
-    480 x 320 canvas, against the C render of the same schedule."""
+    480 x 320 canvas, against the C render of the same schedule; and glslangValidator (when
+    installed, as make test does) accepts the file as it is pasted."""
     from helpers import shd
     from shd_backend_glsl.emit import Shader
     from shd_render.frame import sample_values
@@ -157,6 +160,11 @@ def test_the_shadertoy_export_of_a_committed_tuned_schedule_renders_like_c(glctx
     code, _, err = shd(capsys, "emit-glsl", ROOT / "examples" / "checkerboard.shd", "--scene",
                        "plane", "--schedule", schedule, "--flavor", "shadertoy", "-o", out)
     assert code == 0, err
+    if shutil.which("glslangValidator"):  # make test installs it (Debian glslang-tools)
+        wrapped = tmp_path / "cb.frag"
+        wrapped.write_text(gl.SHADERTOY_WRAP + out.read_text() + gl.SHADERTOY_MAIN)
+        r = subprocess.run(["glslangValidator", str(wrapped)], capture_output=True, text=True)
+        assert r.returncode == 0, r.stdout[-2000:]
     frame = Frame(480, 320, 0.0, 1)
     c = gl.compile_shader(Shader(out.read_text(), "shadertoy", None, {}), out.name)
     c.set("iResolution", (480.0, 320.0, 1.0))
