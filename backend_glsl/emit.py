@@ -44,6 +44,7 @@ from shd_lang.patterns import PATTERNS
 FLAVORS = ("shadertoy", "glsl330", "es300", "points")
 FRAME_FLAVORS = ("shadertoy", "glsl330", "es300")
 FLT_MAX = float(np.finfo(np.float32).max)
+FLT_MAX_TEXT = "3.4028234e+38"  # below FLT_MAX as a decimal, FLT_MAX when rounded to float
 FLT_MIN = float(np.finfo(np.float32).tiny)  # the smallest normal float
 PIXEL_LANES = (("x", 0), ("y", 0))
 SHADERTOY_INPUTS = {("t", 0): "iTime", ("path", 0): "SHD_PATH"}
@@ -67,6 +68,8 @@ def literal(x: float) -> str:
         x = math.copysign(FLT_MIN, x)
     x = max(-FLT_MAX, min(FLT_MAX, x))
     text = format(float(np.float32(x)), ".9g")
+    if abs(float(text)) > FLT_MAX:  # FLT_MAX's nearest 9 digits lie above it, and ANGLE
+        text = ("-" if x < 0 else "") + FLT_MAX_TEXT  # reads such a literal as inf
     if not any(ch in text for ch in ".en"):
         text += ".0"
     return f"({text})" if text.startswith("-") else text

@@ -34,6 +34,12 @@ def test_literals_are_float32_and_keep_their_role_beyond_floats_range():
     f = lambda x: np.float32(float(literal(x).strip("()")))  # noqa: E731
     assert f(1e-300) == np.float32(FLT_MIN) and f(-1e-300) == -np.float32(FLT_MIN)
     assert f(1.7976931348623157e308) == np.float32(FLT_MAX) and np.isfinite(f(1e300))
+    # no literal's decimal lies beyond FLT_MAX: ANGLE (WebGL) reads 3.40282347e+38, FLT_MAX's
+    # nearest 9 digits, as inf, and a capped coefficient times a vanishing variance gave NaN
+    for x in (FLT_MAX, -FLT_MAX, 1e39, -1e300, float(np.nextafter(np.float32(FLT_MAX), 0))):
+        text = literal(x).strip("()")
+        assert abs(float(text)) <= FLT_MAX and np.float32(float(text)) == np.float32(
+            max(-FLT_MAX, min(FLT_MAX, x))), (x, text)
     assert literal(math.inf) == "shd_inf" and literal(-math.inf) == "(-shd_inf)"
     assert literal(math.nan) == "shd_nan"
 

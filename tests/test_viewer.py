@@ -68,9 +68,9 @@ def test_the_live_view_draws_the_chosen_variant_as_the_c_backend_does(browser, t
     want = np.clip(render(v, Frame(w, h, t, data["frame"]["paths"][0]), "c").image, 0, 1)
     diff = np.abs(got - np.round(want * 255) / 255)
     far = diff.max(axis=2) > 2.5 / 255
-    # Through ANGLE (WebGL2 -> GLES 3.2 on llvmpipe) one far-field pixel of a 40 x 24 frame has
-    # been seen at 0 where C and llvmpipe's own GLSL give 0.38 (not NaN or inf; not understood
-    # yet): at most one pixel in 500 may differ, so a wrong variant, orientation or t still fails
+    # float32 against double: a sample or pixel within float32's rounding of an edge (near the
+    # horizon) may flip side (results/glsl/agreement.md). At most one pixel in 500 may differ,
+    # so a wrong variant, orientation or t still fails
     assert far.sum() <= far.size // 500, (f"{far.sum()} of {far.size} pixels differ by more than 2.5/255 "
                             f"(max {diff.max() * 255:.1f}/255) for {pick['label']} "
                             f"{pick.get('genes')}; first at {np.argwhere(far)[:3].tolist()}")
