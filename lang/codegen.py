@@ -179,8 +179,10 @@ class Emitter:
                 self.emit_level(else_p, here, members, out, indent)
                 out += [indent + ln for ln in lines + self.statement(nid, node)]
                 continue
-            decl = "" if nid in self._declared else self.REAL + " "
-            out += [indent + ln for ln in lines] + [f"{indent}{decl}{v};", f"{indent}if ({c} != 0.0) {{"]
+            out += [indent + ln for ln in lines]
+            if nid not in self._declared:  # else it is declared at the top of the body
+                out.append(f"{indent}{self.REAL} {v};")
+            out.append(f"{indent}if ({c} != 0.0) {{")
             self.emit_level(then_p, here, members, out, indent + "  ")
             out += [f"{indent}  {v} = {a};", f"{indent}}} else {{"]
             self.emit_level(else_p, here, members, out, indent + "  ")
