@@ -102,3 +102,19 @@ def repl(text: str, session=None) -> tuple[str, str, int]:
     out, err = io.StringIO(), io.StringIO()
     rc = loop(session or Session(), Reader(stdin=io.StringIO(text), interactive=False), out, err)
     return out.getvalue(), err.getvalue(), rc
+
+
+# ---- GLSL ----------------------------------------------------------------------------------
+
+def assert_glslang_accepts(text: str, flavor: str, path: Path) -> None:
+    """glslangValidator (Debian glslang-tools) accepts a shader of `flavor` as a user pastes
+    it: a Shadertoy one inside Shadertoy's header and main. `path`: where to write it (.frag)."""
+    import subprocess
+
+    from shd_backend_glsl import gl
+
+    if flavor == "shadertoy":
+        text = gl.SHADERTOY_WRAP + text + gl.SHADERTOY_MAIN
+    path.write_text(text)
+    r = subprocess.run(["glslangValidator", str(path)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout[-2000:]

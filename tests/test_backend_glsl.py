@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import math
 import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from shd_backend_glsl import gl
+from helpers import assert_glslang_accepts
 from shd_backend_glsl.emit import FLT_MAX, FLT_MIN, emit, glsl_expr, literal, prelude
 from shd_backend_glsl.api import shader
 from shd_lang.binding import Binding
@@ -100,12 +99,6 @@ def test_every_flavor_validates_with_glslang(tmp_path, flavor):
     bound = compile_scene(ROOT / "examples" / "checkerboard.shd", Scene("plane", "ripples"))
     for choice in (Choice.plain(), Choice.smooth("gaussian"), Choice.supersample(4)):
         v = variant(bound.dag, bound.binding, choice)
-        text = shader(v, flavor).source
-        if flavor == "shadertoy":
-            text = gl.SHADERTOY_WRAP + text + gl.SHADERTOY_MAIN
-        f = tmp_path / f"s-{flavor}.frag"
-        f.write_text(text)
-        r = subprocess.run(["glslangValidator", str(f)], capture_output=True, text=True)
-        assert r.returncode == 0, r.stdout[-2000:]
+        assert_glslang_accepts(shader(v, flavor).source, flavor, tmp_path / f"s-{flavor}.frag")
 
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -16,7 +15,7 @@ import pytest
 moderngl = pytest.importorskip("moderngl")
 
 from corpus import PROGRAMS, corpus_points  # noqa: E402
-from helpers import every_input_varying  # noqa: E402
+from helpers import assert_glslang_accepts, every_input_varying  # noqa: E402
 from shd_backend_glsl import gl  # noqa: E402
 from shd_backend_glsl.api import run_points, shader  # noqa: E402
 from shd_lang.binding import Binding  # noqa: E402
@@ -161,10 +160,7 @@ def test_the_shadertoy_export_of_a_committed_tuned_schedule_renders_like_c(glctx
                        "plane", "--schedule", schedule, "--flavor", "shadertoy", "-o", out)
     assert code == 0, err
     if shutil.which("glslangValidator"):  # make test installs it (Debian glslang-tools)
-        wrapped = tmp_path / "cb.frag"
-        wrapped.write_text(gl.SHADERTOY_WRAP + out.read_text() + gl.SHADERTOY_MAIN)
-        r = subprocess.run(["glslangValidator", str(wrapped)], capture_output=True, text=True)
-        assert r.returncode == 0, r.stdout[-2000:]
+        assert_glslang_accepts(out.read_text(), "shadertoy", tmp_path / "cb.frag")
     frame = Frame(480, 320, 0.0, 1)
     c = gl.compile_shader(Shader(out.read_text(), "shadertoy", None, {}), out.name)
     c.set("iResolution", (480.0, 320.0, 1.0))
