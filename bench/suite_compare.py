@@ -7,8 +7,8 @@ directory of SLUG/frontier.json, as results/suite/runs) also holds: SSF4, SSF8, 
 speed-up against the supersampling frontier at SS_N's error, 0 where ours never reaches that
 error), ours/Dorn\\* at Dorn\\*'s time (below 1: we beat Dorn's best), the lowest error of ours and
 the frame time of Ours\\*, before and after (bench/suite_metrics.py defines them all). Writes
-OUT_DIR/README.md, OUT_DIR/compare.json and a copy of each new frontier.json under
-OUT_DIR/runs/SLUG/; the README names both runs' commands and commits.
+OUT_DIR/README.md, OUT_DIR/compare.json and (unless --no-runs) a copy of each new
+frontier.json under OUT_DIR/runs/SLUG/; the README names both runs' commands and commits.
 """
 from __future__ import annotations
 
@@ -43,6 +43,9 @@ def main(argv=None) -> int:
     ap.add_argument("--before", type=Path, default=Path("results/suite/runs"))
     ap.add_argument("-o", "--output", type=Path, default=Path("results/suite_levers"))
     ap.add_argument("--note", default="", help="a paragraph under the title")
+    ap.add_argument("--no-runs", action="store_true",
+                    help="do not copy the new frontier.json files (when the -o directory sits "
+                         "beside a summary that already keeps them)")
     args = ap.parse_args(argv)
     rows = {}
     for f in sorted(args.out.glob("*/frontier.json")):
@@ -51,9 +54,10 @@ def main(argv=None) -> int:
             continue
         rows[f.parent.name] = {"before": ratios(json.loads(before.read_text())),
                                "after": ratios(json.loads(f.read_text()))}
-        keep = args.output / "runs" / f.parent.name
-        keep.mkdir(parents=True, exist_ok=True)
-        (keep / "frontier.json").write_bytes(f.read_bytes())
+        if not args.no_runs:
+            keep = args.output / "runs" / f.parent.name
+            keep.mkdir(parents=True, exist_ok=True)
+            (keep / "frontier.json").write_bytes(f.read_bytes())
     if not rows:
         print("bench/suite_compare.py: no combination finished in both", file=sys.stderr)
         return 2
@@ -62,7 +66,8 @@ def main(argv=None) -> int:
     lines = ["# Re-tuned combinations beside the committed suite", ""]
     if args.note:
         lines += [args.note, ""]
-    lines += [f"`python bench/suite_compare.py {args.out} --before {args.before} -o {args.output}`."
+    flags = " --no-runs" if args.no_runs else ""
+    lines += [f"`python bench/suite_compare.py {args.out} --before {args.before} -o {args.output}{flags}`."
               " Each cell is before → after; SSF_N: the speed-up against the supersampling "
               "frontier at SS_N's error (miss: ours never reaches it); ours/Dorn\\*: our lowest "
               "error no slower than Dorn's lowest-error variant, over its error (below 1 wins).",
