@@ -113,7 +113,7 @@ def headline_section(rows: list[tuple[Combo, dict]]) -> tuple[list[str], dict]:
                    f"{st['beats_dorn']} |")
     out += ["", "A combination where ours never reaches SS_N's error counts as 0x (\"miss\") in "
             "the median and the worst case.", ""]
-    out += targets(stats)
+    out += targets(stats, table)
     return out, {"per_combination": table, "spread": stats}
 
 
@@ -127,22 +127,37 @@ def _val(s: dict | None):
     return None if s is None else s["value"]
 
 
-def targets(stats: dict) -> list[str]:
-    st = stats.get("plane")
-    if not st:
-        return []
-    n = st["SSF8"]["count"]
-    med = st["SSF8"]["median"]
-    lines = ["Targets, on the plane combinations run, against the supersampling frontier:", "",
-             f"- median speed-up at SS8's error ≥ 5x: {_x(med)} — "
-             f"{'met' if med is not None and med >= 5 else 'missed'};",
-             f"- ≥ 10x on a third of them: {st['at_least_10x_SSF8']} of {n} — "
-             f"{'met' if st['at_least_10x_SSF8'] * 3 >= n else 'missed'};",
-             f"- lower error than Dorn\\* at its time on every shader: {st['beats_dorn']} of {n} "
-             f"— {'met' if st['beats_dorn'] == n else 'missed'}.", ""]
-    if n < 21:
-        lines.insert(2, f"- (only {n} of the 21 plane combinations have finished)")
-    return lines
+def targets(stats: dict, table: dict) -> list[str]:
+    """The goals the suite is measured against (all against the supersampling frontier), each
+    with its measured value and met / missed."""
+    def verdict(ok: bool) -> str:
+        return "met" if ok else "missed"
+    lines = ["Targets, against the supersampling frontier:", ""]
+    plane, curved = stats.get("plane"), stats.get("curved")
+    both = stats.get("all") or plane or curved  # "all" is left out when it equals one set
+    if plane:
+        n, med = plane["SSF8"]["count"], plane["SSF8"]["median"]
+        lines.append(f"- plane, median speed-up at SS8's error ≥ 5x: {_x(med)} — "
+                     f"{verdict(med is not None and med >= 5)}"
+                     + ("" if n >= 21 else f" (only {n} of 21 finished)") + ";")
+        lines.append(f"- plane, ≥ 10x at SS8's error on at least 7: {plane['at_least_10x_SSF8']}"
+                     f" of {n} — {verdict(plane['at_least_10x_SSF8'] >= 7)};")
+        bumps = {k: _val(h["ssf"].get(8)) for k, h in table.items()
+                 if k.endswith("_bumps@plane")}
+        if bumps:
+            worst = min((v or 0.0) for v in bumps.values())
+            lines.append(f"- every bumps combination on the plane ≥ 2x at SS8's error: "
+                         f"{sum(1 for v in bumps.values() if v and v >= 2)} of {len(bumps)} "
+                         f"(worst {_x(worst)}) — {verdict(worst >= 2)};")
+    if curved:
+        med = curved["SSF8"]["median"]
+        lines.append(f"- curved (sphere, saddle), median speed-up at SS8's error ≥ 3x: "
+                     f"{_x(med)} — {verdict(med is not None and med >= 3)};")
+    if both:
+        n = both["SSF8"]["count"]
+        lines.append(f"- lower error than Dorn\\* at its time on every combination: "
+                     f"{both['beats_dorn']} of {n} — {verdict(both['beats_dorn'] == n)}.")
+    return lines + [""]
 
 
 def figure5_section(rows: list[tuple[Combo, dict]]) -> list[str]:

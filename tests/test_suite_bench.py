@@ -116,8 +116,12 @@ def test_the_summary_is_written_from_result_directories(tmp_path):
     assert f"{star['frame_ms']:.1f} ({star['ratio']:.2f}x), {star['error']:.4f}" in text
     for heading in ("## Headline ratios", "## Figure 5", "Beside the paper's Figure 5",
                     "## Camera path 2", "## Rule usage", "## The searches", "how it ran",
-                    "only 2 of the 21 plane combinations"):
+                    "(only 2 of 21 finished)"):
         assert heading in text, heading
+    # the goals, each with its measured value and verdict; no bumps combination ran here
+    assert "plane, median speed-up at SS8's error ≥ 5x:" in text
+    assert "every bumps combination" not in text and "curved (sphere, saddle)" not in text
+    assert "lower error than Dorn\\* at its time on every combination:" in text
     assert "Not run yet" in text
     # a transfer result in the shape bench/suite_transfer.py writes it
     (out / "transfer").mkdir()
