@@ -113,7 +113,7 @@ def headline_section(rows: list[tuple[Combo, dict]]) -> tuple[list[str], dict]:
                    f"{st['beats_dorn']} |")
     out += ["", "A combination where ours never reaches SS_N's error counts as 0x (\"miss\") in "
             "the median and the worst case.", ""]
-    out += targets(stats, table)
+    out += targets(stats, [(c, table[c.name]) for c, _ in rows])
     return out, {"per_combination": table, "spread": stats}
 
 
@@ -127,9 +127,10 @@ def _val(s: dict | None):
     return None if s is None else s["value"]
 
 
-def targets(stats: dict, table: dict) -> list[str]:
+def targets(stats: dict, headlines: list[tuple[Combo, dict]]) -> list[str]:
     """The goals the suite is measured against (all against the supersampling frontier), each
-    with its measured value and met / missed."""
+    with its measured value and met / missed; `headlines` pairs each combination with its
+    suite_metrics.headline."""
     def verdict(ok: bool) -> str:
         return "met" if ok else "missed"
     lines = ["Targets, against the supersampling frontier:", ""]
@@ -142,13 +143,13 @@ def targets(stats: dict, table: dict) -> list[str]:
                      + ("" if n >= 21 else f" (only {n} of 21 finished)") + ";")
         lines.append(f"- plane, ≥ 10x at SS8's error on at least 7: {plane['at_least_10x_SSF8']}"
                      f" of {n} — {verdict(plane['at_least_10x_SSF8'] >= 7)};")
-        bumps = {k: _val(h["ssf"].get(8)) for k, h in table.items()
-                 if k.endswith("_bumps@plane")}
+        bumps = [_val(h["ssf"][8]) for c, h in headlines
+                 if c.geometry == "plane" and c.parallax == "bumps"]
         if bumps:
-            worst = min((v or 0.0) for v in bumps.values())
+            st = m.spread(bumps, "min")  # a miss counts as 0x, as in the headline table
             lines.append(f"- every bumps combination on the plane ≥ 2x at SS8's error: "
-                         f"{sum(1 for v in bumps.values() if v and v >= 2)} of {len(bumps)} "
-                         f"(worst {_x(worst)}) — {verdict(worst >= 2)};")
+                         f"{sum(1 for v in bumps if (v or 0) >= 2)} of {st['count']} "
+                         f"(worst {_x(st['worst'])}) — {verdict(st['worst'] >= 2)};")
     if curved:
         med = curved["SSF8"]["median"]
         lines.append(f"- curved (sphere, saddle), median speed-up at SS8's error ≥ 3x: "
